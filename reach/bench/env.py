@@ -1,0 +1,242 @@
+"""``reach bench env``: pixel env steps per second against gymnasium and dm_control.
+
+Each subject runs a fixed, seeded random action sequence, resetting at episode ends; a
+step counts the physics step and the render of the observation. Subjects are interleaved
+over several rounds and the median is reported, so machine noise hits all of them alike.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from reach.bench.common import machine, median_of_rounds, rate
+from reach.io import atomic_write_json
+from reach.sim import get_task, make_env
+from reach.sim.vector import make_vector_env
+
+
+@dataclass(frozen=True)
+class BenchEnvConfig:
+    """Pixel env speed of a reach task against gymnasium Reacher-v5 and dm_control reacher."""
+
+    task: str = "reach-3dof"
+    """Task whose pixel env is measured."""
+    sizes: tuple[int, ...] = (64, 84)
+    """Square image sizes to measure."""
+    steps: int = 2000
+    """Env steps per measurement of the reach env and the vector env."""
+    peer_steps: int = 300
+    """Env steps per measurement of the (slower) peers."""
+    rounds: int = 3
+    """Interleaved rounds; the median of each subject is reported."""
+    workers: int = 2
+    """Async vector env worker processes compared with one env."""
+    envs_per_worker: tuple[int, ...] = (1, 4, 16)
+    """Envs per worker for the async vector env (each measured)."""
+    seed: int = 0
+    """Seed of the action sequences and env resets."""
+    json_out: Path | None = None
+    """Also write the figures to this JSON file."""
+
+    def validate(self) -> None:
+        """Refuse sizes, counts and rounds below 1."""
+        if not self.sizes or min(self.sizes) < 1:
+            raise ValueError(f"sizes: positive image sizes needed, got {self.sizes}")
+        for name in ("steps", "peer_steps", "rounds", "workers"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
+        if not self.envs_per_worker or min(self.envs_per_worker) < 1:
+            raise ValueError(f"envs_per_worker: positive counts needed, got {self.envs_per_worker}")
+
+
+def _ours(cfg: BenchEnvConfig, size: int) -> float:
+    env = make_env(cfg.task, obs_mode="pixels", image_size=size)
+    rng = np.random.default_rng(cfg.seed)
+    env.reset(seed=cfg.seed)
+    env.action_space.seed(cfg.seed)
+    actions = [env.action_space.sample() for _ in range(cfg.steps)]
+    for a in actions[:20]:  # warm-up: GL context creation, first draws
+        env.step(a)
+
+    def run() -> int:
+        for a in actions:
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                env.reset(seed=int(rng.integers(2**31)))
+        return len(actions)
+
+    try:
+        return rate(run)
+    finally:
+        env.close()
+
+
+def _vector_rate(envs: gym.vector.VectorEnv, cfg: BenchEnvConfig) -> float:
+    envs.reset(seed=cfg.seed)
+    envs.action_space.seed(cfg.seed)
+    # At least 200 lockstep steps: with 16 envs a worker, steps // num_envs would be a few
+    # dozen, too few to leave the first-render shader compilation of each GL context behind.
+    batches = [envs.action_space.sample() for _ in range(max(200, cfg.steps // envs.num_envs))]
+    for a in batches[:20]:
+        envs.step(a)
+
+    def run() -> int:
+        for a in batches:  # autoreset: the vector env resets finished episodes itself
+            envs.step(a)
+        return len(batches) * envs.num_envs
+
+    try:
+        return rate(run)
+    finally:
+        envs.close()
+
+
+def _ours_vector(per_worker: int) -> Callable[[BenchEnvConfig, int], float]:
+    def measure(cfg: BenchEnvConfig, size: int) -> float:
+        envs = make_vector_env(
+            cfg.task,
+            cfg.workers * per_worker,
+            "async",
+            num_workers=cfg.workers,
+            obs_mode="pixels",
+            image_size=size,
+        )
+        return _vector_rate(envs, cfg)
+
+    return measure
+
+
+def _gym_vector(cfg: BenchEnvConfig, size: int) -> float:
+    gym_id = get_task(cfg.task).gym_id
+    envs = gym.make_vec(
+        gym_id, num_envs=cfg.workers, vectorization_mode="async", obs_mode="pixels", image_size=size
+    )
+    return _vector_rate(envs, cfg)
+
+
+def _gym_reacher(cfg: BenchEnvConfig, size: int) -> float:
+    import gymnasium as gym
+
+    env = gym.make("Reacher-v5", render_mode="rgb_array", width=size, height=size)
+    env.reset(seed=cfg.seed)
+    env.action_space.seed(cfg.seed)
+    actions = [env.action_space.sample() for _ in range(cfg.peer_steps)]
+    for a in actions[:10]:
+        env.step(a)
+        env.render()
+
+    def run() -> int:
+        for a in actions:
+            _, _, terminated, truncated, _ = env.step(a)
+            env.render()
+            if terminated or truncated:
+                env.reset()
+        return len(actions)
+
+    try:
+        return rate(run)
+    finally:
+        env.close()
+
+
+def _dmc_reacher(cfg: BenchEnvConfig, size: int) -> float:
+    from dm_control import suite
+
+    env = suite.load("reacher", "easy", task_kwargs={"random": cfg.seed})
+    env.reset()
+    spec = env.action_spec()
+    rng = np.random.default_rng(cfg.seed)
+    actions = rng.uniform(spec.minimum, spec.maximum, size=(cfg.peer_steps, *spec.shape))
+    for a in actions[:10]:
+        env.step(a)
+        env.physics.render(size, size, camera_id=0)
+
+    def run() -> int:
+        for a in actions:
+            if env.step(a).last():
+                env.reset()
+            env.physics.render(size, size, camera_id=0)
+        return len(actions)
+
+    return rate(run)
+
+
+def _peer_available(name: str) -> str | None:
+    """``None`` when the peer can run, else why not."""
+    try:
+        if name == "gymnasium Reacher-v5":
+            import gymnasium.envs.mujoco.reacher_v5  # noqa: F401  (needs imageio)
+        else:
+            import dm_control.suite  # noqa: F401
+    except ImportError as exc:
+        return f"not installed ({exc}); pip install 'reach[dev]'"
+    return None
+
+
+def run(cfg: BenchEnvConfig) -> dict[str, object]:
+    """Measure every subject at every size and print the figures with their ratios."""
+    cfg.validate()
+    subjects: dict[str, Callable[[BenchEnvConfig, int], float]] = {
+        "reach": _ours,
+        "gymnasium Reacher-v5": _gym_reacher,
+        "dm_control reacher": _dmc_reacher,
+        f"reach in gymnasium AsyncVectorEnv, {cfg.workers} workers": _gym_vector,
+    }
+    for k in cfg.envs_per_worker:
+        subjects[f"reach async, {cfg.workers} workers x {k} envs"] = _ours_vector(k)
+    peers = ("gymnasium Reacher-v5", "dm_control reacher")
+    skipped = {name: why for name in peers if (why := _peer_available(name))}
+    plan = [
+        (size, name)
+        for _ in range(cfg.rounds)
+        for size in cfg.sizes
+        for name in subjects
+        if name not in skipped
+    ]
+    samples: dict[tuple[int, str], list[float]] = {}
+    for size, name in tqdm(plan, desc="bench env", unit="run"):
+        samples.setdefault((size, name), []).append(subjects[name](cfg, size))
+    per_size: dict[str, dict[str, float]] = {}
+    for size in cfg.sizes:
+        med = median_of_rounds({name: v for (s, name), v in samples.items() if s == size})
+        ratios = {}
+        for name, value in med.items():
+            if name == "reach":
+                continue
+            if name.startswith("reach "):  # vector envs of our env: speed-up over one env
+                ratios[f"{name} / one env"] = value / med["reach"]
+            else:  # peers: how many times faster ours is
+                ratios[f"reach / {name}"] = med["reach"] / value
+        per_size[str(size)] = {"steps_per_s": med, "ratios": ratios}
+    result = {
+        "benchmark": "env",
+        "config": asdict(cfg),
+        "machine": machine(),
+        "sizes": per_size,
+        "skipped": skipped,
+    }
+    _print(result)
+    if cfg.json_out is not None:
+        atomic_write_json(cfg.json_out, json.loads(json.dumps(result, default=str)))
+    return result
+
+
+def _print(result: dict[str, object]) -> None:
+    m = result["machine"]
+    where = f"{m['cores']} cores, {m['cpu']}, MUJOCO_GL={m['mujoco_gl']}, {m['date']}"
+    print(f"\nreach bench env | {where}")
+    for size, block in result["sizes"].items():
+        print(f"\n{size}x{size} pixels (median of rounds, env steps/s incl. render)")
+        for name, value in block["steps_per_s"].items():
+            print(f"  {name:<52} {value:9.1f}")
+        for name, value in block["ratios"].items():
+            print(f"  {name:<62} {value:6.2f}x")
+    for name, why in result["skipped"].items():
+        print(f"  skipped {name}: {why}")

@@ -1,0 +1,60 @@
+"""The ``reach`` command line: tyro subcommands, nothing else."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Annotated, Union
+
+import tyro
+from tyro.conf import OmitSubcommandPrefixes, Suppress, subcommand
+
+from reach.bench.env import BenchEnvConfig
+from reach.demo import DemoConfig
+from reach.vision.frames import FramesConfig
+
+
+@dataclass(frozen=True)
+class Bench:
+    """Benchmarks: figures and ratios against peers measured in the same run."""
+
+    which: OmitSubcommandPrefixes[
+        Union[  # noqa: UP007  (tyro reads the subcommands from this Union)
+            Annotated[BenchEnvConfig, subcommand("env", description=BenchEnvConfig.__doc__)],
+            # keeps `env` a subcommand while it is the only benchmark (tyro's own trick)
+            Annotated[None, Suppress],
+        ]
+    ]
+
+
+Command = Union[  # noqa: UP007
+    Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
+    Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
+    Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
+]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` and run the chosen command; errors print one line and exit 2."""
+    cmd = tyro.cli(OmitSubcommandPrefixes[Command], args=argv, prog="reach")
+    try:
+        if isinstance(cmd, Bench):
+            from reach.bench.env import run as run_env
+
+            run_env(cmd.which)
+        elif isinstance(cmd, FramesConfig):
+            from reach.vision.frames import run as run_frames
+
+            run_frames(cmd)
+        elif isinstance(cmd, DemoConfig):
+            from reach.demo import run as run_demo
+
+            run_demo(cmd)
+    except (ValueError, FileNotFoundError, FileExistsError) as exc:
+        print(f"reach: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

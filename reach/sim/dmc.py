@@ -1,0 +1,197 @@
+"""dm_control's suite reacher behind the arm env's interface (``reach/DMCReacherEasy-v0``).
+
+Same arguments, spaces, ``info`` keys and domains as :class:`reach.sim.env.ReachEnv`, so
+agents and evaluation treat it as one more task. Pixels are rendered by the domain's
+renderer on the suite's own model (camera ``fixed``), with the buffer sized to the image
+and shadows and reflections off: ``physics.render`` with its defaults is 20x slower here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from dm_control import suite
+from gymnasium import spaces
+
+from reach.sim import task as T
+from reach.sim.common import bounded_space, check_modes, continuous_actions, overrides, pixel_space
+from reach.sim.registry import get_task
+from reach.vision.domains import RenderTarget, check_domain, make_renderer
+
+_REACH = 0.25  # the suite arm's links sum to 0.22 m; positions stay inside this bound
+
+
+class DMCReacherEnv(gym.Env):
+    """dm_control reacher (2 torque-driven joints) with the ``reach`` env interface.
+
+    Args:
+        task: ``dmc-reacher-easy`` or ``dmc-reacher-hard``.
+        obs_mode: ``pixels`` or ``state`` (sin, cos of both joints, joint velocities,
+            fingertip xy, target xy).
+        action_mode: ``continuous`` (the suite's torques in ``[-1, 1]``) or ``discrete``
+            (action ``3*j + k`` applies ``(-t, 0, +t)[k]`` torque to joint ``j`` only,
+            ``t = discrete_torque``).
+        domain: renderer and appearance.
+        image_size: square image size in pixels.
+        render_mode: ``None`` or ``rgb_array``.
+        reward, max_steps, action_repeat, terminate_on_success, success_bonus: override the
+            preset's :class:`reach.sim.task.DMCTaskConfig`.
+
+    Success is the suite's own criterion: the finger within the target's radius plus the
+    finger's. By default episodes run their full length as in the suite (``truncated`` at
+    ``max_steps``) and the reward is the suite's, so scores compare with published ones.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(
+        self,
+        task: str = "dmc-reacher-easy",
+        obs_mode: str = "pixels",
+        action_mode: str = "continuous",
+        domain: str = "sim",
+        image_size: int = 64,
+        render_mode: str | None = None,
+        reward: str | None = None,
+        max_steps: int | None = None,
+        action_repeat: int | None = None,
+        terminate_on_success: bool | None = None,
+        success_bonus: float | None = None,
+    ) -> None:
+        spec = get_task(task)
+        if not isinstance(spec.config, T.DMCTaskConfig):
+            raise ValueError(
+                f"task {task!r} is not a dm_control task; use gymnasium.make({spec.gym_id!r})"
+            )
+        check_modes(obs_mode, action_mode, image_size)
+        check_domain(domain)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        cfg = dataclasses.replace(
+            spec.config,
+            **overrides(
+                reward=reward,
+                max_steps=max_steps,
+                action_repeat=action_repeat,
+                terminate_on_success=terminate_on_success,
+                success_bonus=success_bonus,
+            ),
+        )
+        cfg.validate()
+        self.cfg = cfg
+        self.task_name = task
+        self.obs_mode, self.action_mode, self.domain = obs_mode, action_mode, domain
+        self.image_size = int(image_size)
+        self.render_mode = render_mode
+        # The time limit is ours (max_steps), so the suite never ends an episode by itself.
+        self._env = suite.load(
+            "reacher", cfg.suite_task, task_kwargs={"random": 0, "time_limit": float("inf")}
+        )
+        physics = self._env.physics
+        self._physics = physics
+        self._renderer = make_renderer(
+            domain,
+            RenderTarget(
+                physics.model.ptr, physics.data.ptr, self.image_size, self.image_size, "fixed"
+            ),
+        )
+        self.action_space = (
+            spaces.Discrete(6) if action_mode == "discrete" else continuous_actions(2)
+        )
+        if obs_mode == "pixels":
+            self.observation_space = pixel_space(self.image_size)
+        else:
+            inf = float(np.finfo(np.float32).max)
+            self.observation_space = bounded_space(
+                [-1.0] * 4 + [-inf] * 2 + [-_REACH] * 4, [1.0] * 4 + [inf] * 2 + [_REACH] * 4
+            )
+        self._steps = 0
+        self._frame: np.ndarray | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode; the suite's own sampler draws from a state seeded by ours."""
+        super().reset(seed=seed)
+        self._env.task._random = np.random.RandomState(int(self.np_random.integers(2**31)))
+        appearance_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+        self._env.reset()
+        self._renderer.reset(appearance_rng)
+        self._steps = 0
+        self._frame = None
+        return self._observe(), self._info()
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply the torque for ``action_repeat`` control steps."""
+        if self.action_mode == "discrete":
+            if not self.action_space.contains(np.int64(action) if np.ndim(action) == 0 else action):
+                raise ValueError(f"action {action!r} is outside {self.action_space}")
+            joint, kind = divmod(int(action), 3)
+            torque = np.zeros(2)
+            torque[joint] = (kind - 1) * self.cfg.discrete_torque
+        else:
+            torque = np.asarray(action, dtype=np.float64)
+            if torque.shape != (2,) or not np.all(np.isfinite(torque)):
+                raise ValueError("action must be finite with shape (2,)")
+            torque = np.clip(torque, -1.0, 1.0)
+        suite_reward = 0.0
+        for _ in range(self.cfg.action_repeat):
+            suite_reward += float(self._env.step(torque).reward or 0.0)
+        self._steps += 1
+        self._frame = None
+        info = self._info()
+        if self.cfg.reward == "dmc":
+            reward = suite_reward
+        else:
+            reward = T.reward(
+                info["distance"], info["success"], self.cfg.reward, self.cfg.success_bonus
+            )
+        terminated = bool(self.cfg.terminate_on_success and info["success"])
+        truncated = not terminated and self._steps >= self.cfg.max_steps
+        return self._observe(), reward, terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """The camera image (``rgb_array``), or ``None`` without a render mode."""
+        if self.render_mode is None:
+            return None
+        return self._image().copy()
+
+    def close(self) -> None:
+        """Free the renderer's GL context."""
+        self._renderer.close()
+
+    def _image(self) -> np.ndarray:
+        if self._frame is None:
+            self._frame = self._renderer.render()
+        return self._frame
+
+    def _observe(self) -> np.ndarray:
+        if self.obs_mode == "pixels":
+            return self._image()
+        p = self._physics
+        q = p.position()
+        parts = [np.sin(q), np.cos(q), p.velocity(), self._finger(), self._target()]
+        return np.clip(
+            np.concatenate(parts), self.observation_space.low, self.observation_space.high
+        ).astype(np.float32)
+
+    def _finger(self) -> np.ndarray:
+        return self._physics.named.data.geom_xpos["finger", :2].copy()
+
+    def _target(self) -> np.ndarray:
+        return self._physics.named.data.geom_xpos["target", :2].copy()
+
+    def _info(self) -> dict[str, Any]:
+        p = self._physics
+        distance = float(p.finger_to_target_dist())
+        radius = float(p.named.model.geom_size[["target", "finger"], 0].sum())
+        return {
+            "distance": distance,
+            "success": T.is_success(distance, radius),
+            "joint_angles": p.position().copy(),
+            "fingertip": self._finger(),
+            "target": self._target(),
+        }

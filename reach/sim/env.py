@@ -1,0 +1,179 @@
+"""The gymnasium env of the planar reaching arm (``reach/Reach3DoF-v0``, ``reach/Reach2DoF-v0``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from reach.sim import task as T
+from reach.sim.common import bounded_space, check_modes, continuous_actions, overrides, pixel_space
+from reach.sim.model import CAMERA, build_model
+from reach.sim.physics import ArmPhysics
+from reach.sim.registry import get_task
+from reach.sim.render import Renderer
+from reach.vision.domains import RenderTarget, check_domain, make_renderer
+
+
+class ReachEnv(gym.Env):
+    """A planar arm reaching a target on a table, seen by a fixed overhead camera.
+
+    Args:
+        task: registered arm preset (``reach-3dof``, ``reach-2dof``).
+        obs_mode: ``pixels`` (``image_size`` square uint8 RGB from the camera) or ``state``
+            (sin and cos of each joint angle, fingertip xy, target xy; float32).
+        action_mode: ``discrete`` (Zhang et al.'s set: action ``3*j + k`` moves joint ``j``
+            by ``(-joint_step, 0, +joint_step)[k]``; 9 actions for 3 joints) or
+            ``continuous`` (``[-1, 1]`` per joint times ``max_joint_change`` radians).
+        domain: renderer and appearance (see :mod:`reach.vision.domains`).
+        image_size: observation height and width in pixels.
+        render_mode: ``None`` or ``rgb_array`` (the camera image at ``image_size``).
+        reward, max_steps, joint_step, max_joint_change, success_radius, success_bonus:
+            override the preset's :class:`reach.sim.task.ArmTaskConfig` field of that name.
+
+    Episodes end with ``terminated`` when the fingertip comes within ``success_radius``
+    (0.07 m by default: the radius of the target disc)
+    of the target centre, and ``truncated`` at ``max_steps``. ``info`` carries
+    ``distance``, ``success``, ``joint_angles``, ``fingertip`` and ``target``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        task: str = "reach-3dof",
+        obs_mode: str = "pixels",
+        action_mode: str = "discrete",
+        domain: str = "sim",
+        image_size: int = 64,
+        render_mode: str | None = None,
+        reward: str | None = None,
+        max_steps: int | None = None,
+        joint_step: float | None = None,
+        max_joint_change: float | None = None,
+        success_radius: float | None = None,
+        success_bonus: float | None = None,
+    ) -> None:
+        spec = get_task(task)
+        if not isinstance(spec.config, T.ArmTaskConfig):
+            raise ValueError(
+                f"task {task!r} is not an arm task; use gymnasium.make({spec.gym_id!r})"
+            )
+        check_modes(obs_mode, action_mode, image_size)
+        check_domain(domain)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        cfg = dataclasses.replace(
+            spec.config,
+            **overrides(
+                reward=reward,
+                max_steps=max_steps,
+                joint_step=joint_step,
+                max_joint_change=max_joint_change,
+                success_radius=success_radius,
+                success_bonus=success_bonus,
+            ),
+        )
+        cfg.validate()
+        self.cfg = cfg
+        self.task_name = task
+        self.obs_mode, self.action_mode, self.domain = obs_mode, action_mode, domain
+        self.image_size = int(image_size)
+        self.render_mode = render_mode
+        self.physics = ArmPhysics(build_model(cfg, self.image_size, self.image_size))
+        self._renderer: Renderer = make_renderer(
+            domain,
+            RenderTarget(
+                self.physics.model, self.physics.data, self.image_size, self.image_size, CAMERA
+            ),
+        )
+        n = cfg.n_joints
+        self.action_space = (
+            spaces.Discrete(3 * n) if action_mode == "discrete" else continuous_actions(n)
+        )
+        if obs_mode == "pixels":
+            self.observation_space = pixel_space(self.image_size)
+        else:
+            r = cfg.reach
+            self.observation_space = bounded_space(
+                [-1.0] * 2 * n + [-r] * 4, [1.0] * 2 * n + [r] * 4
+            )
+        self._steps = 0
+        self._frame: np.ndarray | None = None
+
+    # -- gymnasium API ------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Sample initial joint angles and a reachable target from the env's generator."""
+        super().reset(seed=seed)
+        start, goal = T.sample_episode(self.np_random, self.cfg)
+        # The appearance gets its own stream, drawn after the episode: the same seed gives
+        # the same pose and target in every domain, whatever a domain samples.
+        appearance_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+        self.physics.set_target(goal)
+        self.physics.set_joint_angles(start)
+        self._renderer.reset(appearance_rng)
+        self._steps = 0
+        self._frame = None
+        return self._observe(), self._info()
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply one joint command; see the class docstring for the action sets."""
+        q = self.physics.joint_angles()
+        if self.action_mode == "discrete":
+            if not self.action_space.contains(np.int64(action) if np.ndim(action) == 0 else action):
+                raise ValueError(f"action {action!r} is outside {self.action_space}")
+            q = T.apply_discrete(q, int(action), self.cfg.joint_step, self.cfg.joint_limits)
+        else:
+            action = np.asarray(action, dtype=np.float64)
+            if action.shape != self.action_space.shape or not np.all(np.isfinite(action)):
+                raise ValueError(f"action must be finite with shape {self.action_space.shape}")
+            q = T.apply_continuous(q, action, self.cfg.max_joint_change, self.cfg.joint_limits)
+        self.physics.set_joint_angles(q)
+        self._steps += 1
+        self._frame = None
+        distance = self.physics.fingertip_to_target()
+        success = T.is_success(distance, self.cfg.success_radius)
+        reward = T.reward(distance, success, self.cfg.reward, self.cfg.success_bonus)
+        terminated = success
+        truncated = not terminated and self._steps >= self.cfg.max_steps
+        return self._observe(), reward, terminated, truncated, self._info(distance, success)
+
+    def render(self) -> np.ndarray | None:
+        """The camera image (``rgb_array``), or ``None`` without a render mode."""
+        if self.render_mode is None:
+            return None
+        return self._image().copy()
+
+    def close(self) -> None:
+        """Free the renderer's GL context."""
+        self._renderer.close()
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _image(self) -> np.ndarray:
+        if self._frame is None:
+            self._frame = self._renderer.render()
+        return self._frame
+
+    def _observe(self) -> np.ndarray:
+        if self.obs_mode == "pixels":
+            return self._image()
+        q = self.physics.joint_angles()
+        parts = [np.sin(q), np.cos(q), self.physics.fingertip_xy(), self.physics.target_xy()]
+        return np.concatenate(parts).astype(np.float32)
+
+    def _info(self, distance: float | None = None, success: bool | None = None) -> dict[str, Any]:
+        if distance is None:
+            distance = self.physics.fingertip_to_target()
+            success = T.is_success(distance, self.cfg.success_radius)
+        return {
+            "distance": distance,
+            "success": bool(success),
+            "joint_angles": self.physics.joint_angles(),
+            "fingertip": self.physics.fingertip_xy(),
+            "target": self.physics.target_xy(),
+        }

@@ -1,0 +1,306 @@
+"""Vector envs over registered tasks.
+
+``sync`` is gymnasium's ``SyncVectorEnv``. ``async`` is :class:`BatchedAsyncVectorEnv`:
+worker processes that each step a *group* of envs per message, with observations in
+shared memory. gymnasium's ``AsyncVectorEnv`` pays two pipe wake-ups per env per step
+(about 0.3 ms here), which is as long as a whole 64x64 step of our env (0.4 ms), so on 2
+cores it ran *slower* than one env (0.94x, `reach bench env`); a group of envs per message
+spreads that cost. Same autoreset rule as gymnasium (``NEXT_STEP``), same info layout.
+
+Workers build their own envs (and so their own GL contexts, lazily) from picklable
+factories: nothing rendered in the parent crosses a fork or a pickle.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import itertools
+import multiprocessing as mp
+import os
+import traceback
+from collections.abc import Callable, Sequence
+from multiprocessing import shared_memory
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from reach.sim.registry import get_task
+
+EnvFn = Callable[[], gym.Env]
+
+
+def _make(gym_id: str, kwargs: dict[str, Any]) -> gym.Env:
+    return gym.make(gym_id, **kwargs)
+
+
+def _group_info(infos: list[dict[str, Any]]) -> dict[str, Any]:
+    """Stack per-env info dicts gymnasium-style: ``key`` arrays plus ``_key`` masks."""
+    out: dict[str, Any] = {}
+    n = len(infos)
+    for i, info in enumerate(infos):
+        for key, value in info.items():
+            if key not in out:
+                if isinstance(value, np.ndarray):
+                    out[key] = np.zeros((n, *value.shape), dtype=value.dtype)
+                elif isinstance(value, (bool, int, float, np.number)):
+                    out[key] = np.zeros(n, dtype=type(value))
+                else:
+                    out[key] = np.full(n, None, dtype=object)
+                out[f"_{key}"] = np.zeros(n, dtype=np.bool_)
+            out[key][i] = value
+            out[f"_{key}"][i] = True
+    return out
+
+
+def _concat_info(parts: list[dict[str, Any]], sizes: list[int]) -> dict[str, Any]:
+    """Join worker info groups into one, filling groups that lack a key with a False mask."""
+    keys = {k for part in parts for k in part if not k.startswith("_")}
+    out: dict[str, Any] = {}
+    for key in keys:
+        template = next(p[key] for p in parts if key in p)
+        chunks, masks = [], []
+        for part, size in zip(parts, sizes, strict=True):
+            if key in part:
+                chunks.append(part[key])
+                masks.append(part[f"_{key}"])
+            else:
+                chunks.append(np.zeros((size, *template.shape[1:]), dtype=template.dtype))
+                masks.append(np.zeros(size, dtype=np.bool_))
+        out[key] = np.concatenate(chunks)
+        out[f"_{key}"] = np.concatenate(masks)
+    return out
+
+
+def _worker(
+    pipe: mp.connection.Connection,
+    env_fns: list[EnvFn],
+    shm_name: str,
+    offset: int,
+    shape: tuple[int, ...],
+    dtype: str,
+    cpu: int | None,
+) -> None:
+    if cpu is not None:
+        # Pinned: the scheduler otherwise migrates renderers between cores at each wake-up.
+        os.sched_setaffinity(0, {cpu})
+    shm = shared_memory.SharedMemory(name=shm_name)
+    obs_buf = np.ndarray(shape, dtype=np.dtype(dtype), buffer=shm.buf)
+    envs: list[gym.Env] = []
+    try:
+        envs = [fn() for fn in env_fns]
+        need_reset = [False] * len(envs)
+        while True:
+            command, data = pipe.recv()
+            if command == "reset":
+                seeds, options = data
+                infos = []
+                for i, env in enumerate(envs):
+                    obs, info = env.reset(seed=seeds[i], options=options)
+                    obs_buf[offset + i] = obs
+                    infos.append(info)
+                    need_reset[i] = False
+                pipe.send(("ok", _group_info(infos)))
+            elif command == "step":
+                n = len(envs)
+                rewards = np.zeros(n, dtype=np.float64)
+                terms = np.zeros(n, dtype=np.bool_)
+                truncs = np.zeros(n, dtype=np.bool_)
+                infos = []
+                for i, env in enumerate(envs):
+                    if need_reset[i]:
+                        obs, info = env.reset()
+                    else:
+                        obs, rewards[i], terms[i], truncs[i], info = env.step(data[i])
+                    need_reset[i] = bool(terms[i] or truncs[i])
+                    obs_buf[offset + i] = obs
+                    infos.append(info)
+                pipe.send(("ok", (rewards, terms, truncs, _group_info(infos))))
+            elif command == "close":
+                pipe.send(("ok", None))
+                return
+            else:
+                raise RuntimeError(f"unknown command {command!r}")
+    except (KeyboardInterrupt, EOFError):
+        return
+    except Exception:
+        pipe.send(("error", traceback.format_exc()))
+    finally:
+        for env in envs:
+            env.close()
+        del obs_buf
+        shm.close()
+
+
+class BatchedAsyncVectorEnv(VectorEnv):
+    """Envs stepped in worker processes, a contiguous group of envs per worker.
+
+    Args:
+        env_fns: picklable factories, one per env; envs ``[i*k, (i+1)*k)`` live in worker ``i``.
+        num_workers: worker processes (at most ``len(env_fns)``).
+        pin_workers: pin worker ``i`` to core ``i mod cores`` when workers <= cores (Linux).
+        context: multiprocessing start method (default: the platform's).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        env_fns: Sequence[EnvFn],
+        num_workers: int,
+        pin_workers: bool = True,
+        context: str | None = None,
+    ) -> None:
+        if not env_fns:
+            raise ValueError("env_fns: at least one env is needed")
+        if not 1 <= num_workers <= len(env_fns):
+            raise ValueError(f"num_workers must be in 1..{len(env_fns)}, got {num_workers}")
+        self.num_envs = len(env_fns)
+        probe = env_fns[0]()  # spaces only; envs render lazily, so no GL context is made here
+        self.single_observation_space = probe.observation_space
+        self.single_action_space = probe.action_space
+        self.metadata = {**probe.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
+        self.render_mode = None
+        probe.close()
+        space = self.single_observation_space
+        if not isinstance(space, gym.spaces.Box):
+            raise TypeError(f"BatchedAsyncVectorEnv needs a Box observation space, got {space}")
+        self.observation_space = batch_space(space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        shape = (self.num_envs, *space.shape)
+        self._shm = shared_memory.SharedMemory(
+            create=True, size=max(1, int(np.prod(shape)) * space.dtype.itemsize)
+        )
+        self._obs = np.ndarray(shape, dtype=space.dtype, buffer=self._shm.buf)
+        bounds = np.linspace(0, self.num_envs, num_workers + 1).round().astype(int)
+        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        pin = pin_workers and 0 < num_workers <= len(cpus)
+        ctx = mp.get_context(context)
+        self._pipes: list[mp.connection.Connection] = []
+        self._procs: list[mp.Process] = []
+        for i, part in enumerate(self._slices):
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(
+                target=_worker,
+                args=(
+                    child,
+                    list(env_fns[part]),
+                    self._shm.name,
+                    part.start,
+                    shape,
+                    space.dtype.str,
+                    cpus[i] if pin else None,
+                ),
+                daemon=True,
+                name=f"reach-env-{i}",
+            )
+            proc.start()
+            child.close()
+            self._pipes.append(parent)
+            self._procs.append(proc)
+        self._closed = False
+
+    def _gather(self) -> list[Any]:
+        results = []
+        for i, pipe in enumerate(self._pipes):
+            try:
+                status, payload = pipe.recv()
+            except EOFError:
+                raise RuntimeError(
+                    f"env worker {i} died (exit code {self._procs[i].exitcode})"
+                ) from None
+            if status == "error":
+                raise RuntimeError(f"env worker {i} failed:\n{payload}")
+            results.append(payload)
+        return results
+
+    def reset(
+        self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every env; an int seed gives env ``i`` the seed ``seed + i``."""
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed: {self.num_envs} seeds needed, got {len(seeds)}")
+        for pipe, part in zip(self._pipes, self._slices, strict=True):
+            pipe.send(("reset", (seeds[part], options)))
+        infos = self._gather()
+        return self._obs.copy(), _concat_info(infos, [s.stop - s.start for s in self._slices])
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Step every env (an env whose episode ended last step is reset instead)."""
+        actions = np.asarray(actions)
+        if len(actions) != self.num_envs:
+            raise ValueError(f"actions: {self.num_envs} actions needed, got {len(actions)}")
+        for pipe, part in zip(self._pipes, self._slices, strict=True):
+            pipe.send(("step", actions[part]))
+        results = self._gather()
+        rewards = np.concatenate([r[0] for r in results])
+        terms = np.concatenate([r[1] for r in results])
+        truncs = np.concatenate([r[2] for r in results])
+        info = _concat_info([r[3] for r in results], [s.stop - s.start for s in self._slices])
+        return self._obs.copy(), rewards, terms, truncs, info
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Stop the workers and free the shared observation buffer."""
+        if self._closed:
+            return
+        self._closed = True
+        for pipe in self._pipes:
+            with contextlib.suppress(BrokenPipeError, OSError):
+                pipe.send(("close", None))
+        for proc, pipe in zip(self._procs, self._pipes, strict=True):
+            try:
+                if pipe.poll(5):
+                    pipe.recv()
+            except (EOFError, OSError):
+                pass
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.terminate()
+            pipe.close()
+        del self._obs
+        self._shm.close()
+        self._shm.unlink()
+
+
+def make_vector_env(
+    task: str,
+    num_envs: int,
+    mode: Literal["sync", "async"] = "async",
+    num_workers: int | None = None,
+    pin_workers: bool = True,
+    context: str | None = None,
+    **env_kwargs: Any,
+) -> VectorEnv:
+    """``num_envs`` copies of ``task``'s env, stepped in lockstep.
+
+    Args:
+        task: registered task name.
+        num_envs: number of envs.
+        mode: ``async`` (worker processes: rendering overlaps the caller's work) or ``sync``.
+        num_workers: ``async`` worker processes (default: one per core, at most ``num_envs``).
+        pin_workers: pin each worker to its own core when there are no more workers than cores.
+        context: multiprocessing start method for ``async``.
+        **env_kwargs: passed to each env (``obs_mode``, ``domain``, ``image_size``, ...).
+    """
+    if num_envs < 1:
+        raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+    if mode not in ("sync", "async"):
+        raise ValueError(f"mode must be 'sync' or 'async', got {mode!r}")
+    gym_id = get_task(task).gym_id
+    fns = [functools.partial(_make, gym_id, dict(env_kwargs)) for _ in range(num_envs)]
+    if mode == "sync":
+        return gym.vector.SyncVectorEnv(fns)
+    workers = num_workers or min(num_envs, os.cpu_count() or 1)
+    return BatchedAsyncVectorEnv(fns, num_workers=workers, pin_workers=pin_workers, context=context)

@@ -1,0 +1,1 @@
+"""Appearance, domains and renderers between the simulator and the agent."""

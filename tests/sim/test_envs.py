@@ -1,0 +1,176 @@
+"""Tier 2: contract tests over every registered task, observation mode and action mode."""
+
+from __future__ import annotations
+
+import itertools
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from reach.sim import TASKS, make_env
+from reach.sim.registry import UnknownNameError
+
+SIZE = 32
+COMBOS = list(itertools.product(TASKS, ["pixels", "state"], ["discrete", "continuous"]))
+IDS = [f"{t}-{o}-{a}" for t, o, a in COMBOS]
+
+
+def _make(task: str, obs_mode: str, action_mode: str, **kw: object) -> gym.Env:
+    return make_env(task, obs_mode=obs_mode, action_mode=action_mode, image_size=SIZE, **kw)
+
+
+def _rollout(env: gym.Env, seed: int, steps: int) -> list[np.ndarray]:
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = [obs.copy()]
+    for _ in range(steps):
+        obs, *_ = env.step(env.action_space.sample())
+        out.append(obs.copy())
+    return out
+
+
+@pytest.mark.parametrize(("task", "obs_mode", "action_mode"), COMBOS, ids=IDS)
+def test_spaces_dtypes_finite(task: str, obs_mode: str, action_mode: str) -> None:
+    env = _make(task, obs_mode, action_mode)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    if obs_mode == "pixels":
+        assert obs.shape == (SIZE, SIZE, 3) and obs.dtype == np.uint8
+        assert obs.std() > 0, "a blank image"
+    else:
+        assert obs.dtype == np.float32 and np.all(np.isfinite(obs))
+    if action_mode == "discrete":
+        assert isinstance(env.action_space, gym.spaces.Discrete)
+        assert env.action_space.n == 3 * len(info["joint_angles"])
+    else:
+        assert isinstance(env.action_space, gym.spaces.Box)
+        assert env.action_space.shape == info["joint_angles"].shape
+    for _ in range(5):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs)
+        assert np.isfinite(reward) and isinstance(reward, float)
+        assert isinstance(terminated, bool) and isinstance(truncated, bool)
+    for key in ("distance", "success", "joint_angles", "fingertip", "target"):
+        assert key in info
+    assert info["distance"] == pytest.approx(np.linalg.norm(info["fingertip"] - info["target"]))
+    env.close()
+
+
+@pytest.mark.parametrize(("task", "obs_mode", "action_mode"), COMBOS, ids=IDS)
+def test_check_env_without_warnings(task: str, obs_mode: str, action_mode: str) -> None:
+    env = _make(task, obs_mode, action_mode, render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+    env.close()
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_same_seed_same_images_byte_for_byte(task: str) -> None:
+    a = _rollout(_make(task, "pixels", "continuous"), seed=7, steps=6)
+    b = _rollout(_make(task, "pixels", "continuous"), seed=7, steps=6)
+    c = _rollout(_make(task, "pixels", "continuous"), seed=8, steps=6)
+    assert all(x.tobytes() == y.tobytes() for x, y in zip(a, b, strict=True))
+    assert a[0].tobytes() != c[0].tobytes()
+
+
+@pytest.mark.parametrize("task", ["reach-3dof", "reach-2dof"])
+def test_arm_success_terminates_with_bonus(task: str) -> None:
+    env = _make(task, "state", "discrete")
+    env.reset(seed=0)
+    physics = env.unwrapped.physics
+    physics.set_target(physics.fingertip_xy() + np.array([0.01, 0.0]))
+    hold = 1  # action 3*0 + 1: joint 0, hold
+    _, reward, terminated, truncated, info = env.step(hold)
+    assert terminated and not truncated and info["success"]
+    assert reward == pytest.approx(-info["distance"] + env.unwrapped.cfg.success_bonus)
+
+
+@pytest.mark.parametrize("task", ["dmc-reacher-easy", "dmc-reacher-hard"])
+def test_dmc_success_terminates_when_asked(task: str) -> None:
+    env = _make(task, "state", "continuous", terminate_on_success=True)
+    env.reset(seed=0)
+    physics = env.unwrapped._physics
+    physics.named.model.geom_pos["target", :2] = physics.named.data.geom_xpos["finger", :2]
+    physics.forward()
+    _, reward, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["success"] and terminated
+    assert reward > 0.9  # the suite's tolerance reward, summed over 2 repeats
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_step_limit_truncates(task: str) -> None:
+    env = _make(task, "state", "discrete", max_steps=4)
+    env.reset(seed=3)
+    flags = []
+    for _ in range(4):
+        _, _, terminated, truncated, _ = env.step(1)
+        flags.append((terminated, truncated))
+    assert flags[:3] == [(False, False)] * 3 or any(t for t, _ in flags)
+    assert flags[-1][1] or any(t for t, _ in flags)
+
+
+def test_sparse_reward_option() -> None:
+    env = _make("reach-3dof", "state", "discrete", reward="sparse")
+    env.reset(seed=0)
+    _, reward, terminated, _, _ = env.step(1)
+    assert reward == (10.0 if terminated else 0.0)
+
+
+def test_episode_is_the_same_in_every_obs_mode() -> None:
+    a = _make("reach-3dof", "pixels", "discrete")
+    b = _make("reach-3dof", "state", "discrete")
+    _, ia = a.reset(seed=11)
+    _, ib = b.reset(seed=11)
+    np.testing.assert_array_equal(ia["joint_angles"], ib["joint_angles"])
+    np.testing.assert_array_equal(ia["target"], ib["target"])
+
+
+def test_renderer_is_lazy_and_pickles_without_context() -> None:
+    env = _make("reach-3dof", "pixels", "discrete")
+    renderer = env.unwrapped._renderer
+    assert renderer._renderer is None, "a GL context was made before the first render"
+    env.reset(seed=0)
+    assert renderer._renderer is not None
+    clone = pickle.loads(pickle.dumps(renderer))
+    assert clone._renderer is None
+    env.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"image_size": 0}, "image_size"),
+        ({"image_size": -3}, "image_size"),
+        ({"obs_mode": "depth"}, "valid: pixels, state"),
+        ({"action_mode": "torque"}, "valid: continuous, discrete"),
+        ({"domain": "mars"}, "unknown domain 'mars'; valid: sim"),
+        ({"render_mode": "ansi"}, "render_mode"),
+        ({"max_steps": 0}, "max_steps"),
+    ],
+)
+@pytest.mark.parametrize("task", ["reach-3dof", "dmc-reacher-easy"])
+def test_bad_arguments_are_refused_clearly(task: str, kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        make_env(task, **kwargs)
+
+
+def test_unknown_task_is_refused_with_valid_names() -> None:
+    with pytest.raises(UnknownNameError, match="valid: dmc-reacher-easy"):
+        make_env("reach-7dof")
+
+
+@pytest.mark.parametrize("task", ["reach-3dof", "dmc-reacher-easy"])
+def test_bad_actions_are_refused(task: str) -> None:
+    env = _make(task, "state", "discrete")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="outside"):
+        env.step(99)
+    env = _make(task, "state", "continuous")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan] * env.action_space.shape[0]))

@@ -1,0 +1,94 @@
+"""Tier 3: the command line end to end, on tiny sizes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import pytest
+
+from reach.cli import main
+
+
+def test_frames_writes_a_grid(tmp_path: Path) -> None:
+    out = tmp_path / "f.png"
+    assert (
+        main(
+            [
+                "frames",
+                "--domains",
+                "sim",
+                "--episodes",
+                "3",
+                "--image-size",
+                "32",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    img = cv2.imread(str(out))
+    assert img is not None and img.shape[0] == 32 * 2 + 4 and img.std() > 0
+
+
+def test_frames_refuses_bad_domain_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    out = tmp_path / "f.png"
+    out.write_bytes(b"keep me")
+    assert main(["frames", "--domains", "sim,mars", "--out", str(out)]) == 2
+    assert "unknown domain 'mars'; valid: sim" in capsys.readouterr().err
+    assert out.read_bytes() == b"keep me"
+
+
+def test_frames_refuses_unknown_task(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert main(["frames", "--task", "reach-9dof", "--out", str(tmp_path / "f.png")]) == 2
+    assert "valid: dmc-reacher-easy" in capsys.readouterr().err
+    assert not (tmp_path / "f.png").exists()
+
+
+def test_bench_env_prints_ratios_and_json(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "b.json"
+    args = [
+        "bench",
+        "env",
+        "--sizes",
+        "16",
+        "--steps",
+        "40",
+        "--peer-steps",
+        "5",
+        "--rounds",
+        "1",
+        "--envs-per-worker",
+        "1",
+        "--workers",
+        "1",
+        "--json-out",
+        str(out),
+    ]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "reach / gymnasium Reacher-v5" in text and "reach / dm_control reacher" in text
+    result = json.loads(out.read_text())
+    figures = result["sizes"]["16"]["steps_per_s"]
+    assert figures["reach"] > 0 and figures["dm_control reacher"] > 0
+    assert result["machine"]["cores"] >= 1
+
+
+def test_console_script_help() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "reach.cli", "--help"], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0
+    for command in ("bench", "frames", "demo"):
+        assert command in proc.stdout
+
+
+def test_bad_bench_sizes_exit_nonzero(capsys: pytest.CaptureFixture) -> None:
+    assert main(["bench", "env", "--sizes", "0"]) == 2
+    assert "sizes" in capsys.readouterr().err
