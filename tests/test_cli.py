@@ -41,7 +41,7 @@ def test_frames_refuses_bad_domain_and_writes_nothing(
     out = tmp_path / "f.png"
     out.write_bytes(b"keep me")
     assert main(["frames", "--domains", "sim,mars", "--out", str(out)]) == 2
-    assert "unknown domain 'mars'; valid: sim" in capsys.readouterr().err
+    assert "unknown domain 'mars'; valid: synthetic, sim" in capsys.readouterr().err
     assert out.read_bytes() == b"keep me"
 
 
@@ -92,3 +92,19 @@ def test_console_script_help() -> None:
 def test_bad_bench_sizes_exit_nonzero(capsys: pytest.CaptureFixture) -> None:
     assert main(["bench", "env", "--sizes", "0"]) == 2
     assert "sizes" in capsys.readouterr().err
+
+
+def test_frames_grid_rows_per_domain_and_randomized_episodes_differ(tmp_path: Path) -> None:
+    from reach.vision.frames import FramesConfig, observation_grid
+
+    cfg = FramesConfig(
+        out=tmp_path / "g.png", domains="sim,randomized", episodes=3, image_size=24, scale=1
+    )
+    grid = observation_grid(cfg)
+    tile = 24 + 4
+    assert grid.shape[0] == 2 * tile
+    row = grid[tile:]  # the randomized row, label column first
+    starts = [130 + i * tile for i in range(3)]
+    tiles = [row[2:-2, s + 2 : s + 2 + 24] for s in starts]
+    backgrounds = {t[:3, :3].tobytes() for t in tiles}
+    assert len(backgrounds) == 3, "randomized episodes share a background colour"

@@ -8,6 +8,7 @@ over several rounds and the median is reported, so machine noise hits all of the
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -19,7 +20,11 @@ from tqdm import tqdm
 from reach.bench.common import machine, median_of_rounds, rate
 from reach.io import atomic_write_json
 from reach.sim import get_task, make_env
+from reach.sim.model import build_model
+from reach.sim.physics import ArmPhysics
+from reach.sim.render import MujocoRenderer, Renderer, RenderSettings
 from reach.sim.vector import make_vector_env
+from reach.vision.synthetic import SyntheticRenderer
 
 
 @dataclass(frozen=True)
@@ -40,6 +45,8 @@ class BenchEnvConfig:
     """Async vector env worker processes compared with one env."""
     envs_per_worker: tuple[int, ...] = (1, 4, 16)
     """Envs per worker for the async vector env (each measured)."""
+    render_steps: int = 3000
+    """Renders per measurement of the synthetic renderer against the MuJoCo render."""
     seed: int = 0
     """Seed of the action sequences and env resets."""
     json_out: Path | None = None
@@ -49,7 +56,7 @@ class BenchEnvConfig:
         """Refuse sizes, counts and rounds below 1."""
         if not self.sizes or min(self.sizes) < 1:
             raise ValueError(f"sizes: positive image sizes needed, got {self.sizes}")
-        for name in ("steps", "peer_steps", "rounds", "workers"):
+        for name in ("steps", "peer_steps", "rounds", "workers", "render_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
         if not self.envs_per_worker or min(self.envs_per_worker) < 1:
@@ -168,6 +175,36 @@ def _dmc_reacher(cfg: BenchEnvConfig, size: int) -> float:
     return rate(run)
 
 
+def _render_rate(cfg: BenchEnvConfig, size: int, synthetic: bool) -> float:
+    """Renders per second of one renderer on random poses (pose updates not timed)."""
+    spec = get_task(cfg.task)
+    physics = ArmPhysics(build_model(spec.config, size, size))
+    if synthetic:
+        renderer: Renderer = SyntheticRenderer(physics, size, size)
+    else:
+        renderer = MujocoRenderer(physics.model, physics.data, RenderSettings(size, size))
+    rng = np.random.default_rng(cfg.seed)
+    lows, highs = np.array(spec.config.joint_limits).T
+    poses = rng.uniform(lows, highs, size=(cfg.render_steps, len(lows)))
+    renderer.render()
+    elapsed = 0.0
+    for q in poses:
+        physics.set_joint_angles(q)
+        start = time.perf_counter()
+        renderer.render()
+        elapsed += time.perf_counter() - start
+    renderer.close()
+    return len(poses) / elapsed
+
+
+def _mujoco_render(cfg: BenchEnvConfig, size: int) -> float:
+    return _render_rate(cfg, size, synthetic=False)
+
+
+def _synthetic_render(cfg: BenchEnvConfig, size: int) -> float:
+    return _render_rate(cfg, size, synthetic=True)
+
+
 def _peer_available(name: str) -> str | None:
     """``None`` when the peer can run, else why not."""
     try:
@@ -191,6 +228,8 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
     }
     for k in cfg.envs_per_worker:
         subjects[f"reach async, {cfg.workers} workers x {k} envs"] = _ours_vector(k)
+    subjects["render only: MuJoCo, sim scene"] = _mujoco_render
+    subjects["render only: synthetic, same scene"] = _synthetic_render
     peers = ("gymnasium Reacher-v5", "dm_control reacher")
     skipped = {name: why for name in peers if (why := _peer_available(name))}
     plan = [
@@ -206,9 +245,12 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
     per_size: dict[str, dict[str, float]] = {}
     for size in cfg.sizes:
         med = median_of_rounds({name: v for (s, name), v in samples.items() if s == size})
-        ratios = {}
+        ratios = {
+            "synthetic / MuJoCo render": med["render only: synthetic, same scene"]
+            / med["render only: MuJoCo, sim scene"]
+        }
         for name, value in med.items():
-            if name == "reach":
+            if name == "reach" or name.startswith("render only"):
                 continue
             if name.startswith("reach "):  # vector envs of our env: speed-up over one env
                 ratios[f"{name} / one env"] = value / med["reach"]
@@ -233,7 +275,7 @@ def _print(result: dict[str, object]) -> None:
     where = f"{m['cores']} cores, {m['cpu']}, MUJOCO_GL={m['mujoco_gl']}, {m['date']}"
     print(f"\nreach bench env | {where}")
     for size, block in result["sizes"].items():
-        print(f"\n{size}x{size} pixels (median of rounds, env steps/s incl. render)")
+        print(f"\n{size}x{size} pixels (median of rounds; env steps/s incl. render, or renders/s)")
         for name, value in block["steps_per_s"].items():
             print(f"  {name:<52} {value:9.1f}")
         for name, value in block["ratios"].items():

@@ -87,7 +87,12 @@ class ReachEnv(gym.Env):
         self._renderer: Renderer = make_renderer(
             domain,
             RenderTarget(
-                self.physics.model, self.physics.data, self.image_size, self.image_size, CAMERA
+                self.physics.model,
+                self.physics.data,
+                self.image_size,
+                self.image_size,
+                CAMERA,
+                self.physics,
             ),
         )
         n = cfg.n_joints

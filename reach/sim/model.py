@@ -38,12 +38,27 @@ def arm_spec(cfg: ArmTaskConfig, arm_file: Path | None = None) -> mujoco.MjSpec:
         if i < MAX_LINKS and spec.body(f"link{i + 1}") is not None:
             spec.body(f"link{i + 1}").pos = [length, 0, 0]
     last = spec.body(f"link{cfg.n_joints}")
+    marker = spec.geom("fingertip")
     if cfg.n_joints < MAX_LINKS:
+        # Re-create the fingertip site and marker at the end of the last link kept.
+        size, material = list(marker.size), marker.material
         spec.delete(fingertip)
+        spec.delete(marker)
         spec.delete(spec.body(f"link{cfg.n_joints + 1}"))
-        last.add_site(name="fingertip", pos=[cfg.link_lengths[-1], 0, 0], size=[0.01, 0, 0])
+        end = [cfg.link_lengths[-1], 0, 0]
+        last.add_site(name="fingertip", pos=end, size=[0.01, 0, 0])
+        last.add_geom(
+            name="fingertip",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=size,
+            pos=end,
+            material=material,
+            contype=0,
+            conaffinity=0,
+        )
     else:
         fingertip.pos = [cfg.link_lengths[-1], 0, 0]
+        marker.pos = [cfg.link_lengths[-1], 0, 0]
     return spec
 
 

@@ -102,6 +102,14 @@ class MujocoRenderer:
     def reset(self, rng: np.random.Generator) -> None:
         """Fixed appearance: nothing to sample."""
 
+    def upload_textures(self, texture_ids: list[int]) -> None:
+        """Send rewritten ``model.tex_data`` to the GPU (a context made later reads it anyway)."""
+        if not texture_ids or self._renderer is None or self._pid != os.getpid():
+            return
+        self._renderer._gl_context.make_current()  # mujoco.Renderer keeps these private
+        for tex in texture_ids:
+            mujoco.mjr_uploadTexture(self.model, self._renderer._mjr_context, tex)
+
     def render(self) -> np.ndarray:
         """Render the current state of ``data``."""
         renderer = self._context()

@@ -1,51 +1,215 @@
 """Domains: a name that chooses the renderer (and its appearance) for an env.
 
 Every env asks :func:`make_renderer` for its renderer; the task never branches on vision.
+
+- ``synthetic``: schematic images from joint angles and target (no GL).
+- ``sim``: clean MuJoCo render with the scene's canonical appearance.
+- ``randomized``: MuJoCo render, appearance sampled per episode (training-time DR).
+- ``realistic``, ``dim-room``, ``moved-camera``: fixed evaluation presets.
+- a path to a ``.yaml``/``.yml``/``.toml`` appearance file.
+- ``readings:WORLD`` or ``readings:WORLD:NOISE``: the world is rendered in domain WORLD,
+  and the agent is fed synthetic images drawn from the arm's joint readings (plus
+  Gaussian reading noise of NOISE radians), the fix Zhang et al. used on the real robot.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
+import numpy as np
 
-from reach.sim.registry import refuse_unknown
+from reach.sim.physics import ArmPhysics
+from reach.sim.registry import UnknownNameError, refuse_unknown
 from reach.sim.render import MujocoRenderer, Renderer, RenderSettings
+from reach.vision.appearance import AppearanceSpec, load_appearance, sample
+from reach.vision.apply import ModelHandles, apply
+from reach.vision.effects import CameraEffects
+from reach.vision.presets import PRESETS
+from reach.vision.synthetic import SyntheticRenderer
+
+READINGS = "readings"
+APPEARANCE_SUFFIXES = (".yaml", ".yml", ".toml")
 
 
 @dataclass(frozen=True)
 class RenderTarget:
-    """What a domain's renderer draws: a compiled scene and its live state."""
+    """What a domain's renderer draws: a compiled scene, its live state and, for the arm
+    tasks, the arm's queries (``None`` for dm_control tasks)."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
     width: int
     height: int
     camera: str = "fixed"
+    physics: ArmPhysics | None = None
+
+
+class DomainRenderer:
+    """MuJoCo render of the arm scene with an appearance spec applied per episode."""
+
+    def __init__(self, target: RenderTarget, spec: AppearanceSpec) -> None:
+        if target.physics is None:
+            raise ValueError(f"domain {spec.name!r} needs an arm task (reach-3dof, reach-2dof)")
+        settings = RenderSettings(
+            width=target.width,
+            height=target.height,
+            camera=target.camera,
+            shadows=spec.needs_shadows(),
+            reflections=spec.needs_reflections(),
+            shadow_size=512,
+        )
+        self.spec = spec
+        self.physics = target.physics
+        self.mujoco = MujocoRenderer(target.model, target.data, settings)
+        self.handles = ModelHandles(target.model)
+        self.effects: CameraEffects | None = None
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Sample this episode's appearance and write it into the model."""
+        sampled = sample(self.spec, rng, self.physics.target_xy())
+        changed = apply(self.handles, sampled)
+        self.physics.forward()  # camera and lights moved
+        self.mujoco.upload_textures(changed)
+        effects = CameraEffects(sampled.effects, np.random.default_rng(sampled.noise_seed))
+        self.effects = effects if effects.active else None
+
+    def render(self) -> np.ndarray:
+        """MuJoCo render, then this episode's camera effects."""
+        image = self.mujoco.render()
+        return self.effects(image) if self.effects is not None else image
+
+    def close(self) -> None:
+        """Free the GL context."""
+        self.mujoco.close()
+
+
+class ReadingsRenderer:
+    """Synthetic images from joint readings, while the world is rendered in another domain.
+
+    ``render`` returns what the agent sees (the synthetic image); :meth:`world_image` is
+    the world camera's image of the same step, rendered on request (for recordings).
+    """
+
+    def __init__(self, world: Renderer, synthetic: SyntheticRenderer) -> None:
+        self.world = world
+        self.synthetic = synthetic
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Reset the world's appearance and the reading noise from separate streams."""
+        world_rng, noise_rng = rng.spawn(2)
+        self.world.reset(world_rng)
+        self.synthetic.reset(noise_rng)
+
+    def render(self) -> np.ndarray:
+        """The agent's input: the synthetic image of the (noisy) joint readings."""
+        return self.synthetic.render()
+
+    def world_image(self) -> np.ndarray:
+        """The world camera's image of the current state."""
+        return self.world.render()
+
+    def close(self) -> None:
+        """Free the world renderer's resources."""
+        self.world.close()
+
+
+def _need_arm(target: RenderTarget, name: str) -> ArmPhysics:
+    if target.physics is None:
+        raise ValueError(
+            f"domain {name!r} needs an arm task (reach-3dof, reach-2dof); "
+            "dm_control tasks support: sim"
+        )
+    return target.physics
 
 
 def _sim(target: RenderTarget) -> Renderer:
-    """Clean MuJoCo render with the scene's canonical appearance and no costly effects."""
     settings = RenderSettings(width=target.width, height=target.height, camera=target.camera)
     return MujocoRenderer(target.model, target.data, settings)
 
 
-DOMAINS: dict[str, Callable[[RenderTarget], Renderer]] = {"sim": _sim}
+def _synthetic(target: RenderTarget) -> Renderer:
+    return SyntheticRenderer(_need_arm(target, "synthetic"), target.width, target.height)
+
+
+def _preset(name: str) -> Callable[[RenderTarget], Renderer]:
+    def factory(target: RenderTarget) -> Renderer:
+        _need_arm(target, name)
+        return DomainRenderer(target, PRESETS[name])
+
+    return factory
+
+
+DOMAINS: dict[str, Callable[[RenderTarget], Renderer]] = {
+    "synthetic": _synthetic,
+    "sim": _sim,
+    **{name: _preset(name) for name in PRESETS},
+}
 
 
 def domain_names() -> list[str]:
-    """Registered domain names."""
+    """Registered domain names (appearance files and ``readings:WORLD`` come on top)."""
     return list(DOMAINS)
 
 
+def _is_path(name: str) -> bool:
+    return name.lower().endswith(APPEARANCE_SUFFIXES) or "/" in name
+
+
+def _parse_readings(name: str) -> tuple[str, float]:
+    parts = name.split(":")
+    if len(parts) not in (2, 3) or not parts[1]:
+        raise ValueError(f"domain {name!r}: write readings:WORLD or readings:WORLD:NOISE")
+    world = parts[1]
+    noise = 0.0
+    if len(parts) == 3:
+        try:
+            noise = float(parts[2])
+        except ValueError:
+            raise ValueError(
+                f"domain {name!r}: reading noise {parts[2]!r} is not a number"
+            ) from None
+        if noise < 0:
+            raise ValueError(f"domain {name!r}: reading noise must be >= 0")
+    if world.startswith(READINGS) or world == "synthetic":
+        raise ValueError(f"domain {name!r}: the world domain must be a rendered one")
+    return world, noise
+
+
 def check_domain(name: str) -> None:
-    """Raise a clear error for an unknown domain, listing the valid ones."""
-    if name not in DOMAINS:
-        raise refuse_unknown("domain", name, domain_names())
+    """Raise a clear error for a domain that cannot be built, before any GL work."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"domain must be a non-empty string, got {name!r}")
+    if name.startswith(f"{READINGS}:"):
+        check_domain(_parse_readings(name)[0])
+    elif _is_path(name):
+        load_appearance(name)
+    elif name not in DOMAINS:
+        valid = [*domain_names(), "readings:WORLD[:NOISE]", "PATH.yaml|.toml"]
+        raise UnknownNameError(f"unknown domain {name!r}; valid: {', '.join(valid)}")
 
 
 def make_renderer(name: str, target: RenderTarget) -> Renderer:
     """The renderer of domain ``name`` for ``target`` (no GL work happens here)."""
     check_domain(name)
+    if name.startswith(f"{READINGS}:"):
+        world, noise = _parse_readings(name)
+        physics = _need_arm(target, name)
+        synthetic = SyntheticRenderer(physics, target.width, target.height, reading_noise=noise)
+        return ReadingsRenderer(make_renderer(world, target), synthetic)
+    if _is_path(name):
+        _need_arm(target, name)
+        return DomainRenderer(target, load_appearance(Path(name)))
     return DOMAINS[name](target)
+
+
+__all__ = [
+    "DOMAINS",
+    "RenderTarget",
+    "check_domain",
+    "domain_names",
+    "make_renderer",
+    "refuse_unknown",
+]

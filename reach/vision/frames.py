@@ -21,8 +21,8 @@ class FramesConfig:
     """PNG file to write."""
     task: str = "reach-3dof"
     """Registered task name."""
-    domains: str = "sim"
-    """Comma-separated domains, one row each."""
+    domains: str = "synthetic,sim,randomized,realistic"
+    """Comma-separated domains, one row each (names, appearance files, readings:WORLD)."""
     episodes: int = 6
     """Episodes (columns) per domain; episode i uses seed ``seed + i`` in every row."""
     seed: int = 0
@@ -49,7 +49,7 @@ def observation_grid(cfg: FramesConfig) -> np.ndarray:
     if cfg.episodes < 1 or cfg.scale < 1:
         raise ValueError("episodes and scale must be at least 1")
     tile = cfg.image_size * cfg.scale
-    label_w = 110
+    label_w = 130
     rows = []
     for domain in domains:
         env = make_env(cfg.task, obs_mode="pixels", domain=domain, image_size=cfg.image_size)
@@ -59,6 +59,9 @@ def observation_grid(cfg: FramesConfig) -> np.ndarray:
             tiles.append(cv2.resize(obs, (tile, tile), interpolation=cv2.INTER_NEAREST))
         env.close()
         label = np.full((tile + 4, label_w, 3), 255, np.uint8)
+        domain = (
+            Path(domain).stem if domain.lower().endswith((".yaml", ".yml", ".toml")) else domain
+        )
         cv2.putText(
             label,
             domain,

@@ -148,7 +148,7 @@ def test_renderer_is_lazy_and_pickles_without_context() -> None:
         ({"image_size": -3}, "image_size"),
         ({"obs_mode": "depth"}, "valid: pixels, state"),
         ({"action_mode": "torque"}, "valid: continuous, discrete"),
-        ({"domain": "mars"}, "unknown domain 'mars'; valid: sim"),
+        ({"domain": "mars"}, "unknown domain 'mars'; valid: synthetic, sim, randomized"),
         ({"render_mode": "ansi"}, "render_mode"),
         ({"max_steps": 0}, "max_steps"),
     ],

@@ -1,0 +1,122 @@
+"""Write a sampled appearance into the compiled model's fields (no recompilation)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from reach.sim.model import ARM_PREFIX, CAMERA
+from reach.vision.appearance import MAX_DISTRACTORS, MAX_LIGHTS, Sampled
+from reach.vision.textures import make_texture
+
+_COLOR_MATERIALS = {
+    "link1": f"{ARM_PREFIX}link",
+    "link2": f"{ARM_PREFIX}link2",
+    "link3": f"{ARM_PREFIX}link3",
+    "joints": f"{ARM_PREFIX}joint",
+    "base": f"{ARM_PREFIX}base",
+    "target": "target",
+}
+_ARM_MATERIALS = [f"{ARM_PREFIX}{m}" for m in ("link", "link2", "link3", "joint", "base")]
+_LIGHTS = ("key", "fill", "rim")
+_SHAPES = {
+    "box": mujoco.mjtGeom.mjGEOM_BOX,
+    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+}
+_DISTRACTOR_TOP = 0.05  # below the top of the arm's links (z 0.06 + radius 0.05)
+_SHOWN, _HIDDEN = 0, 5  # geom groups: MuJoCo draws groups 0-2 by default
+_RGB = int(mujoco.mjtTextureRole.mjTEXROLE_RGB)
+
+
+@dataclass
+class ModelHandles:
+    """Ids and canonical values of everything an appearance writes, read once per model."""
+
+    model: mujoco.MjModel
+
+    def __post_init__(self) -> None:
+        m = self.model
+        self.color_mat = {k: m.material(v).id for k, v in _COLOR_MATERIALS.items()}
+        self.arm_mats = [m.material(v).id for v in _ARM_MATERIALS]
+        self.table_mat, self.floor_mat = m.material("table").id, m.material("floor").id
+        self.textures = {
+            "table_texture": m.texture("table").id,
+            "background_texture": m.texture("floor").id,
+        }
+        self.lights = [m.light(name).id for name in _LIGHTS]
+        assert len(self.lights) == MAX_LIGHTS
+        self.light_pos0 = m.light_pos[self.lights].copy()
+        self.light_dir0 = m.light_dir[self.lights].copy()
+        self.camera = m.camera(CAMERA).id
+        self.cam_pos0 = m.cam_pos[self.camera].copy()
+        self.cam_quat0 = m.cam_quat[self.camera].copy()
+        self.distractors = [m.geom(f"distractor{i}").id for i in range(MAX_DISTRACTORS)]
+
+
+def apply(handles: ModelHandles, a: Sampled) -> list[int]:
+    """Write ``a`` into the model; return the ids of textures whose pixels changed."""
+    m = handles.model
+    for key, mat in handles.color_mat.items():
+        m.mat_rgba[mat, :3] = a.colors[key]
+    for mats, key in (
+        (handles.arm_mats, "arm_material"),
+        ([handles.table_mat], "table_material"),
+        ([handles.floor_mat], "background_material"),
+    ):
+        spec, shine, refl = a.materials[key]
+        m.mat_specular[mats], m.mat_shininess[mats], m.mat_reflectance[mats] = spec, shine, refl
+    rng = np.random.default_rng(a.texture_seed)
+    changed = []
+    for key, tex in handles.textures.items():
+        kind, c1, c2, scale = a.textures[key]
+        mat = handles.table_mat if key == "table_texture" else handles.floor_mat
+        if kind == "solid":  # a plain colour needs no texture sampling (1.5x faster render)
+            m.mat_texid[mat, _RGB] = -1
+            m.mat_rgba[mat, :3] = c1
+            continue
+        m.mat_texid[mat, _RGB] = tex
+        m.mat_rgba[mat, :3] = 1.0
+        h, w, adr = int(m.tex_height[tex]), int(m.tex_width[tex]), int(m.tex_adr[tex])
+        pixels = make_texture(kind, (h, w), c1, c2, scale, rng).ravel()
+        if not np.array_equal(m.tex_data[adr : adr + pixels.size], pixels):
+            m.tex_data[adr : adr + pixels.size] = pixels
+            changed.append(tex)
+    for i, light in enumerate(handles.lights):
+        m.light_active[light] = i < a.lights_on
+        m.light_pos[light] = handles.light_pos0[i] + a.light_pos_offset[i]
+        direction = handles.light_dir0[i] + a.light_dir_offset[i]
+        m.light_dir[light] = direction / max(1e-9, float(np.linalg.norm(direction)))
+        m.light_diffuse[light] = a.light_diffuse * (1.0 if i == 0 else 0.55)
+        m.light_ambient[light] = a.light_ambient
+        m.light_specular[light] = a.light_specular
+        m.light_castshadow[light] = a.shadows
+    m.vis.headlight.ambient[:] = a.headlight[0]
+    m.vis.headlight.diffuse[:] = a.headlight[1]
+    cam = handles.camera
+    m.cam_pos[cam] = handles.cam_pos0 + a.camera_pos_offset
+    offset = np.zeros(4)
+    mujoco.mju_euler2Quat(offset, np.deg2rad(a.camera_rot_offset), "xyz")
+    mujoco.mju_mulQuat(m.cam_quat[cam], handles.cam_quat0, offset)
+    m.cam_fovy[cam] = a.camera_fovy
+    for i, geom in enumerate(handles.distractors):
+        if i >= len(a.distractors):
+            m.geom_group[geom] = _HIDDEN
+            continue
+        m.geom_group[geom] = _SHOWN
+        shape, size, xy, color = a.distractors[i]
+        half_h = _DISTRACTOR_TOP / 2
+        m.geom_type[geom] = _SHAPES[shape]
+        if shape == "sphere":
+            r = min(size, half_h)
+            m.geom_size[geom] = (r, 0, 0)
+            m.geom_pos[geom] = (xy[0], xy[1], r)
+        else:
+            m.geom_size[geom] = (size, size, half_h) if shape == "box" else (size, half_h, 0)
+            m.geom_pos[geom] = (xy[0], xy[1], half_h)
+        m.geom_rgba[geom] = (*color, 1.0)
+        m.geom_matid[geom] = -1
+        m.geom_rbound[geom] = 2 * max(size, half_h)
+    return changed

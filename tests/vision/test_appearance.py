@@ -1,0 +1,148 @@
+"""Appearance specs: files round-trip, bad ones are refused naming the field, and the
+realistic preset lies outside what randomized samples."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reach.vision.appearance import (
+    AppearanceError,
+    AppearanceSpec,
+    Range,
+    dump_appearance,
+    load_appearance,
+    parse_appearance,
+    sample,
+    to_data,
+)
+from reach.vision.presets import CANONICAL, PRESETS, RANDOMIZED, REALISTIC
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".toml"])
+@pytest.mark.parametrize("name", ["sim", *PRESETS])
+def test_presets_round_trip_through_files(tmp_path: Path, name: str, suffix: str) -> None:
+    spec = CANONICAL if name == "sim" else PRESETS[name]
+    path = dump_appearance(spec, tmp_path / f"a{suffix}")
+    assert load_appearance(path) == spec
+
+
+def test_partial_file_keeps_defaults_and_takes_name_from_file(tmp_path: Path) -> None:
+    path = tmp_path / "my-room.yaml"
+    path.write_text("effects:\n  blur: [0.5, 1.5]\n  jpeg_quality: 40\nlighting: {count: [1, 3]}\n")
+    spec = load_appearance(path)
+    assert spec.name == "my-room"
+    assert spec.effects.blur == Range((0.5,), (1.5,)) and spec.effects.jpeg_quality.fixed
+    assert spec.lighting.count == (1, 3)
+    assert spec.colors == CANONICAL.colors
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("colors: {lnk1: [1, 0, 0]}", "colors.lnk1: unknown field; valid: link1"),
+        ("colors: {link1: [1, 0]}", "colors.link1: expected 3 numbers"),
+        ("colors: {link1: [1.5, 0, 0]}", r"colors.link1: values must lie in \[0.0, 1.0\]"),
+        ("effects: {blur: [2, 1]}", "effects.blur: low .* is above high"),
+        ("effects: {blur: fuzzy}", "effects.blur: expected a number"),
+        ("lighting: {count: [0, 7]}", r"lighting.count: need 0 <= low <= high <= 3"),
+        ("lighting: {shadows: 1}", "lighting.shadows: expected true or false"),
+        ("table_texture: {kinds: [plaid]}", "table_texture.kinds: unknown 'plaid'; valid: solid"),
+        ("camera: {fovy: {low: 40}}", "camera.fovy: a range table needs exactly 'low' and 'high'"),
+        ("distractors: {clearance: 9}", r"distractors.clearance: must lie in \[0.0, 1.0\]"),
+        ("sky: blue", "sky: unknown field"),
+        ("- 1\n- 2", "expected a table of fields"),
+    ],
+)
+def test_bad_files_are_refused_naming_the_field(tmp_path: Path, text: str, field: str) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(AppearanceError, match=field):
+        load_appearance(path)
+
+
+def test_bad_toml_syntax_and_suffix_and_missing_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("effects = [")
+    with pytest.raises(AppearanceError, match="not valid TOML"):
+        load_appearance(bad)
+    other = tmp_path / "a.json"
+    other.write_text("{}")
+    with pytest.raises(AppearanceError, match=r"\.yaml, \.yml or \.toml"):
+        load_appearance(other)
+    with pytest.raises(FileNotFoundError, match=r"nothing\.yaml"):
+        load_appearance(tmp_path / "nothing.yaml")
+
+
+def _leaves(spec: object, prefix: str = "") -> dict[str, object]:
+    out: dict[str, object] = {}
+    for f in dataclasses.fields(spec):
+        value = getattr(spec, f.name)
+        path = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value) and not isinstance(value, Range):
+            out.update(_leaves(value, path + "."))
+        else:
+            out[path] = value
+    return out
+
+
+# Fields where realistic cannot lie outside randomized, and why.
+NOT_COMPARED = {
+    "name": "a label",
+    "distractors.shapes": "both draw from every shape",
+    "distractors.clearance": "a placement rule, not an appearance",
+    "arm_material.reflectance": "MuJoCo draws reflections on planes and boxes, not capsules",
+}
+
+
+def test_realistic_lies_outside_randomized_field_by_field() -> None:
+    rand, real = _leaves(RANDOMIZED), _leaves(REALISTIC)
+    assert rand.keys() == real.keys()
+    for path, r in rand.items():
+        if path in NOT_COMPARED:
+            continue
+        v = real[path]
+        if isinstance(r, Range):
+            assert v.fixed, f"{path}: realistic is a fixed preset"
+            assert not r.contains(np.array(v.low)), f"{path}: realistic {v.low} inside randomized"
+        elif path.endswith("kinds"):
+            assert not set(v) & set(r), f"{path}: realistic kinds {v} overlap randomized"
+        elif path.endswith("count"):
+            assert not r[0] <= v[0] <= r[1], f"{path}: realistic count {v} inside randomized {r}"
+        else:
+            assert v != r, f"{path}: realistic equals randomized ({v})"
+
+
+def test_sampling_is_seeded_and_covers_the_ranges() -> None:
+    a = sample(RANDOMIZED, np.random.default_rng(3), np.zeros(2))
+    b = sample(RANDOMIZED, np.random.default_rng(3), np.zeros(2))
+    c = sample(RANDOMIZED, np.random.default_rng(4), np.zeros(2))
+    assert to_data_equal(a, b) and not to_data_equal(a, c)
+    for _ in range(50):
+        s = sample(RANDOMIZED, np.random.default_rng(_), np.array([0.3, 0.3]))
+        assert RANDOMIZED.colors.target.contains(s.colors["target"])
+        assert 1 <= s.lights_on <= 2 and len(s.distractors) <= 3
+        for _, size, xy, _ in s.distractors:
+            assert (
+                np.linalg.norm(xy - np.array([0.3, 0.3])) >= RANDOMIZED.distractors.clearance + size
+            )
+
+
+def to_data_equal(a: object, b: object) -> bool:
+    return repr(a) == repr(b)
+
+
+def test_parse_accepts_ranges_as_tables_and_pairs() -> None:
+    spec = parse_appearance(
+        {
+            "camera": {"fovy": {"low": 45, "high": 55}},
+            "colors": {"target": [[0.8, 0, 0], [1, 0.2, 0.2]]},
+        }
+    )
+    assert spec.camera.fovy == Range((45.0,), (55.0,))
+    assert spec.colors.target == Range((0.8, 0.0, 0.0), (1.0, 0.2, 0.2))
+    assert parse_appearance(to_data(spec)) == spec
+    assert parse_appearance({}) == AppearanceSpec()
