@@ -24,6 +24,8 @@ def register_envs() -> None:
             else "reach.sim.env:ReachEnv"
         )
         gymnasium.register(id=spec.gym_id, entry_point=entry, kwargs={"task": spec.name})
+    if "reach/Maze-v0" not in gymnasium.registry:
+        gymnasium.register(id="reach/Maze-v0", entry_point="reach.sim.maze:MazeEnv")
 
 
 def make_env(task: str, **kwargs: object) -> gymnasium.Env:
