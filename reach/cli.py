@@ -10,6 +10,7 @@ import tyro
 from tyro.conf import OmitSubcommandPrefixes, Suppress, subcommand
 
 from reach.bench.env import BenchEnvConfig
+from reach.classic import ClassicConfig
 from reach.demo import DemoConfig
 from reach.vision.frames import FramesConfig
 
@@ -31,6 +32,7 @@ Command = Union[  # noqa: UP007
     Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
     Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
     Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
+    Annotated[ClassicConfig, subcommand("classic", description=ClassicConfig.__doc__)],
 ]
 
 
@@ -46,6 +48,10 @@ def main(argv: list[str] | None = None) -> int:
             from reach.vision.frames import run as run_frames
 
             run_frames(cmd)
+        elif isinstance(cmd, ClassicConfig):
+            from reach.classic import run as run_classic
+
+            run_classic(cmd)
         elif isinstance(cmd, DemoConfig):
             from reach.demo import run as run_demo
 

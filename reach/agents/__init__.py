@@ -1,0 +1,1 @@
+"""Learners: tabular Q-learning, Sarsa and Sarsa(lambda); REINFORCE."""
