@@ -86,9 +86,7 @@ class ClassicConfig:
             raise ValueError(f"problem: one of {', '.join(AGENTS)}, got {self.problem!r}")
         agent = self.agent or AGENTS[self.problem][0]
         if agent not in AGENTS[self.problem] and not (self.problem == "maze" and agent == "all"):
-            raise ValueError(
-                f"agent: {self.problem} takes {', '.join(AGENTS[self.problem])}, got {agent!r}"
-            )
+            raise ValueError(f"agent: {self.problem} takes {', '.join(AGENTS[self.problem])}, got {agent!r}")
         if self.layout not in LAYOUTS:
             raise ValueError(f"layout: one of {', '.join(LAYOUTS)}, got {self.layout!r}")
         episodes = self.episodes if self.episodes is not None else DEFAULT_EPISODES[self.problem]
@@ -96,9 +94,7 @@ class ClassicConfig:
         if episodes < 1 or evals < 1:
             raise ValueError("episodes and eval_episodes must be at least 1")
         out = self.out or Path("runs/classic") / f"{self.problem}-{agent}-s{self.seed}"
-        return dataclasses.replace(
-            self, agent=agent, episodes=episodes, eval_episodes=evals, out=out
-        )
+        return dataclasses.replace(self, agent=agent, episodes=episodes, eval_episodes=evals, out=out)
 
 
 def _tabular_config(cfg: ClassicConfig) -> TabularConfig:
@@ -118,19 +114,13 @@ def _tabular_config(cfg: ClassicConfig) -> TabularConfig:
 
 
 def _reinforce_config(cfg: ClassicConfig) -> ReinforceConfig:
-    changes = {
-        k: v
-        for k, v in (("learning_rate", cfg.learning_rate), ("gamma", cfg.gamma))
-        if v is not None
-    }
+    changes = {k: v for k, v in (("learning_rate", cfg.learning_rate), ("gamma", cfg.gamma)) if v is not None}
     out = dataclasses.replace(REINFORCE_PRESETS[cfg.problem], **changes)
     out.validate()
     return out
 
 
-def train_tabular(
-    env: MazeEnv, agent: TabularAgent, episodes: int, progress: bool = True
-) -> list[float]:
+def train_tabular(env: MazeEnv, agent: TabularAgent, episodes: int, progress: bool = True) -> list[float]:
     """Run ``episodes`` training episodes; returns each episode's return."""
     returns = []
     bar = tqdm(range(episodes), desc="train maze", unit="ep", disable=not progress)
@@ -152,9 +142,7 @@ def train_tabular(
     return returns
 
 
-def greedy_maze_runs(
-    env: MazeEnv, agent: TabularAgent, runs: int, rec: Any | None = None
-) -> dict[str, Any]:
+def greedy_maze_runs(env: MazeEnv, agent: TabularAgent, runs: int, rec: Any | None = None) -> dict[str, Any]:
     """Greedy episodes (random tie-breaking differs run to run) and the paths they take."""
     layout = env.layout
     shortest = _shortest_safe_path(layout)
@@ -183,9 +171,7 @@ def greedy_maze_runs(
     return {
         "runs": runs,
         "heaven_rate": float(np.mean([r["heaven"] for r in results])),
-        "shortest_path_rate": float(
-            np.mean([r["heaven"] and r["steps"] == shortest for r in results])
-        ),
+        "shortest_path_rate": float(np.mean([r["heaven"] and r["steps"] == shortest for r in results])),
         "shortest_safe_path_length": shortest,
         "path_length_mean": float(np.mean([r["steps"] for r in results])),
         "mean_hell_distance": float(np.mean(distances)),
@@ -309,9 +295,7 @@ def _plot_curve(returns: list[float], title: str) -> bytes:
     window = max(1, min(100, len(r) // 10))
     if len(r) >= window:
         smooth = np.convolve(r, np.ones(window) / window, mode="valid")
-        ax.plot(
-            np.arange(window - 1, len(r)), smooth, color="C0", lw=1.6, label=f"mean of {window}"
-        )
+        ax.plot(np.arange(window - 1, len(r)), smooth, color="C0", lw=1.6, label=f"mean of {window}")
     ax.set_xlabel("episode")
     ax.set_ylabel("return")
     ax.set_title(title)
@@ -373,9 +357,7 @@ def run(cfg: ClassicConfig, progress: bool = True) -> dict[str, Any]:
         torch.set_num_threads(1)  # a 32-unit MLP: more threads only add hand-off cost
         probe = _make_gym(cfg.problem, render=False)
         space = probe.observation_space
-        agent = Reinforce(
-            space.shape[0], probe.action_space.n, agent_cfg, cfg.seed, space.low, space.high
-        )
+        agent = Reinforce(space.shape[0], probe.action_space.n, agent_cfg, cfg.seed, space.low, space.high)
         probe.close()
         returns = train_reinforce(cfg.problem, agent, cfg.episodes, cfg.seed, progress)
         evaluate = lambda rec: eval_reinforce(cfg.problem, agent, cfg.eval_episodes, cfg.seed, rec)  # noqa: E731
@@ -413,9 +395,7 @@ def run(cfg: ClassicConfig, progress: bool = True) -> dict[str, Any]:
 def _print_summary(summary: dict[str, Any], cfg: ClassicConfig) -> None:
     ev = summary["eval"]
     wall = summary["train"]["wall_s"]
-    print(
-        f"\n{cfg.problem} / {cfg.agent}, seed {cfg.seed}: {cfg.episodes} training episodes in {wall} s"
-    )
+    print(f"\n{cfg.problem} / {cfg.agent}, seed {cfg.seed}: {cfg.episodes} training episodes in {wall} s")
     if cfg.problem == "maze":
         print(
             f"  greedy runs: {ev['runs']}, heaven {ev['heaven_rate']:.0%}, "
@@ -430,7 +410,4 @@ def _print_summary(summary: dict[str, Any], cfg: ClassicConfig) -> None:
             f"  greedy eval: {ev['episodes']} episodes, "
             f"return {ev['return_mean']:.1f} +- {ev['return_std']:.1f}, {key} {ev[key]:.0%}"
         )
-    print(
-        f"  wrote {cfg.out}/summary.json, learning_curve.png"
-        + (", greedy.rrd" if cfg.record else "")
-    )
+    print(f"  wrote {cfg.out}/summary.json, learning_curve.png" + (", greedy.rrd" if cfg.record else ""))

@@ -36,7 +36,5 @@ def run(cfg: DemoConfig) -> None:
             steps=1000, peer_steps=150, rounds=1, seed=cfg.seed, json_out=cfg.out / "bench_env.json"
         )
     )
-    frames(
-        FramesConfig(out=cfg.out / "frames.png", domains=",".join(domain_names()), seed=cfg.seed)
-    )
+    frames(FramesConfig(out=cfg.out / "frames.png", domains=",".join(domain_names()), seed=cfg.seed))
     print(f"demo outputs in {cfg.out}/")

@@ -11,9 +11,7 @@ import rerun as rr
 
 
 @contextmanager
-def recording(
-    path: str | os.PathLike[str], application_id: str = "reach"
-) -> Iterator[rr.RecordingStream]:
+def recording(path: str | os.PathLike[str], application_id: str = "reach") -> Iterator[rr.RecordingStream]:
     """A ``RecordingStream`` saving to ``path``; the file appears only once it is complete."""
     path = Path(path)
     if path.suffix != ".rrd":

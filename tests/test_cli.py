@@ -35,9 +35,7 @@ def test_frames_writes_a_grid(tmp_path: Path) -> None:
     assert img is not None and img.shape[0] == 32 * 2 + 4 and img.std() > 0
 
 
-def test_frames_refuses_bad_domain_and_writes_nothing(
-    tmp_path: Path, capsys: pytest.CaptureFixture
-) -> None:
+def test_frames_refuses_bad_domain_and_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     out = tmp_path / "f.png"
     out.write_bytes(b"keep me")
     assert main(["frames", "--domains", "sim,mars", "--out", str(out)]) == 2
@@ -97,9 +95,7 @@ def test_bad_bench_sizes_exit_nonzero(capsys: pytest.CaptureFixture) -> None:
 def test_frames_grid_rows_per_domain_and_randomized_episodes_differ(tmp_path: Path) -> None:
     from reach.vision.frames import FramesConfig, observation_grid
 
-    cfg = FramesConfig(
-        out=tmp_path / "g.png", domains="sim,randomized", episodes=3, image_size=24, scale=1
-    )
+    cfg = FramesConfig(out=tmp_path / "g.png", domains="sim,randomized", episodes=3, image_size=24, scale=1)
     grid = observation_grid(cfg)
     tile = 24 + 4
     assert grid.shape[0] == 2 * tile

@@ -101,15 +101,11 @@ class Reinforce:
         probs = torch.softmax(logits, dim=-1)
         return int(torch.multinomial(probs, 1, generator=self.generator))
 
-    def update(
-        self, observations: np.ndarray, actions: np.ndarray, rewards: np.ndarray
-    ) -> dict[str, float]:
+    def update(self, observations: np.ndarray, actions: np.ndarray, rewards: np.ndarray) -> dict[str, float]:
         """One policy-gradient step on a whole episode."""
         returns = torch.as_tensor(normalized_returns(rewards, self.cfg.gamma), dtype=torch.float32)
         logits = self.policy(self._input(np.asarray(observations)))
-        logp = torch.log_softmax(logits, dim=-1).gather(
-            1, torch.as_tensor(actions).long()[:, None]
-        )[:, 0]
+        logp = torch.log_softmax(logits, dim=-1).gather(1, torch.as_tensor(actions).long()[:, None])[:, 0]
         loss = -(logp * returns).mean()
         self.optimizer.zero_grad()
         loss.backward()

@@ -67,9 +67,7 @@ class TabularAgent:
 class QLearning(TabularAgent):
     """Off-policy TD control: ``Q(s,a) += alpha * (r + gamma * max_a' Q(s',a') - Q(s,a))``."""
 
-    def update(
-        self, s: int, a: int, r: float, s2: int, a2: int | None, terminal: bool
-    ) -> dict[str, float]:
+    def update(self, s: int, a: int, r: float, s2: int, a2: int | None, terminal: bool) -> dict[str, float]:
         """One transition; ``a2`` is unused (off-policy). Returns the TD error."""
         target = r if terminal else r + self.cfg.gamma * self.q[s2].max()
         delta = target - self.q[s, a]
@@ -80,9 +78,7 @@ class QLearning(TabularAgent):
 class Sarsa(TabularAgent):
     """On-policy TD control: ``Q(s,a) += alpha * (r + gamma * Q(s',a') - Q(s,a))``."""
 
-    def update(
-        self, s: int, a: int, r: float, s2: int, a2: int | None, terminal: bool
-    ) -> dict[str, float]:
+    def update(self, s: int, a: int, r: float, s2: int, a2: int | None, terminal: bool) -> dict[str, float]:
         """One transition with the next action actually taken."""
         target = r if terminal else r + self.cfg.gamma * self.q[s2, a2]
         delta = target - self.q[s, a]
@@ -101,9 +97,7 @@ class SarsaLambda(TabularAgent):
         """Traces do not carry across episodes."""
         self.trace[:] = 0.0
 
-    def update(
-        self, s: int, a: int, r: float, s2: int, a2: int | None, terminal: bool
-    ) -> dict[str, float]:
+    def update(self, s: int, a: int, r: float, s2: int, a2: int | None, terminal: bool) -> dict[str, float]:
         """Raise the trace of ``(s, a)``, move every pair by its trace, then decay traces."""
         target = r if terminal else r + self.cfg.gamma * self.q[s2, a2]
         delta = target - self.q[s, a]

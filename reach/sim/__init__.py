@@ -18,11 +18,7 @@ def register_envs() -> None:
     for spec in TASKS.values():
         if spec.gym_id in gymnasium.registry:
             continue
-        entry = (
-            "reach.sim.dmc:DMCReacherEnv"
-            if spec.name.startswith("dmc-")
-            else "reach.sim.env:ReachEnv"
-        )
+        entry = "reach.sim.dmc:DMCReacherEnv" if spec.name.startswith("dmc-") else "reach.sim.env:ReachEnv"
         gymnasium.register(id=spec.gym_id, entry_point=entry, kwargs={"task": spec.name})
     if "reach/Maze-v0" not in gymnasium.registry:
         gymnasium.register(id="reach/Maze-v0", entry_point="reach.sim.maze:MazeEnv")

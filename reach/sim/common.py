@@ -15,11 +15,7 @@ def check_modes(obs_mode: str, action_mode: str, image_size: int) -> None:
         raise refuse_unknown("obs_mode", obs_mode, list(OBS_MODES))
     if action_mode not in ACTION_MODES:
         raise refuse_unknown("action_mode", action_mode, list(ACTION_MODES))
-    if (
-        isinstance(image_size, bool)
-        or not isinstance(image_size, (int, np.integer))
-        or image_size < 1
-    ):
+    if isinstance(image_size, bool) or not isinstance(image_size, (int, np.integer)) or image_size < 1:
         raise ValueError(f"image_size must be a positive integer, got {image_size!r}")
 
 

@@ -63,9 +63,7 @@ class DMCReacherEnv(gym.Env):
     ) -> None:
         spec = get_task(task)
         if not isinstance(spec.config, T.DMCTaskConfig):
-            raise ValueError(
-                f"task {task!r} is not a dm_control task; use gymnasium.make({spec.gym_id!r})"
-            )
+            raise ValueError(f"task {task!r} is not a dm_control task; use gymnasium.make({spec.gym_id!r})")
         check_modes(obs_mode, action_mode, image_size)
         check_domain(domain)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -94,13 +92,9 @@ class DMCReacherEnv(gym.Env):
         self._physics = physics
         self._renderer = make_renderer(
             domain,
-            RenderTarget(
-                physics.model.ptr, physics.data.ptr, self.image_size, self.image_size, "fixed"
-            ),
+            RenderTarget(physics.model.ptr, physics.data.ptr, self.image_size, self.image_size, "fixed"),
         )
-        self.action_space = (
-            spaces.Discrete(6) if action_mode == "discrete" else continuous_actions(2)
-        )
+        self.action_space = spaces.Discrete(6) if action_mode == "discrete" else continuous_actions(2)
         if obs_mode == "pixels":
             self.observation_space = pixel_space(self.image_size)
         else:
@@ -146,9 +140,7 @@ class DMCReacherEnv(gym.Env):
         if self.cfg.reward == "dmc":
             reward = suite_reward
         else:
-            reward = T.reward(
-                info["distance"], info["success"], self.cfg.reward, self.cfg.success_bonus
-            )
+            reward = T.reward(info["distance"], info["success"], self.cfg.reward, self.cfg.success_bonus)
         terminated = bool(self.cfg.terminate_on_success and info["success"])
         truncated = not terminated and self._steps >= self.cfg.max_steps
         return self._observe(), reward, terminated, truncated, info
@@ -174,9 +166,9 @@ class DMCReacherEnv(gym.Env):
         p = self._physics
         q = p.position()
         parts = [np.sin(q), np.cos(q), p.velocity(), self._finger(), self._target()]
-        return np.clip(
-            np.concatenate(parts), self.observation_space.low, self.observation_space.high
-        ).astype(np.float32)
+        return np.clip(np.concatenate(parts), self.observation_space.low, self.observation_space.high).astype(
+            np.float32
+        )
 
     def _finger(self) -> np.ndarray:
         return self._physics.named.data.geom_xpos["finger", :2].copy()

@@ -59,9 +59,7 @@ class ReachEnv(gym.Env):
     ) -> None:
         spec = get_task(task)
         if not isinstance(spec.config, T.ArmTaskConfig):
-            raise ValueError(
-                f"task {task!r} is not an arm task; use gymnasium.make({spec.gym_id!r})"
-            )
+            raise ValueError(f"task {task!r} is not an arm task; use gymnasium.make({spec.gym_id!r})")
         check_modes(obs_mode, action_mode, image_size)
         check_domain(domain)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -96,16 +94,12 @@ class ReachEnv(gym.Env):
             ),
         )
         n = cfg.n_joints
-        self.action_space = (
-            spaces.Discrete(3 * n) if action_mode == "discrete" else continuous_actions(n)
-        )
+        self.action_space = spaces.Discrete(3 * n) if action_mode == "discrete" else continuous_actions(n)
         if obs_mode == "pixels":
             self.observation_space = pixel_space(self.image_size)
         else:
             r = cfg.reach
-            self.observation_space = bounded_space(
-                [-1.0] * 2 * n + [-r] * 4, [1.0] * 2 * n + [r] * 4
-            )
+            self.observation_space = bounded_space([-1.0] * 2 * n + [-r] * 4, [1.0] * 2 * n + [r] * 4)
         self._steps = 0
         self._frame: np.ndarray | None = None
 

@@ -92,6 +92,4 @@ def import_mujoco() -> None:
         import mujoco  # noqa: F401
     except (ImportError, AttributeError, RuntimeError, OSError) as exc:
         backend = os.environ.get("MUJOCO_GL", "<unset>")
-        raise RenderBackendError(
-            f"cannot load MuJoCo with MUJOCO_GL={backend}: {exc!r}. {GL_HELP}"
-        ) from exc
+        raise RenderBackendError(f"cannot load MuJoCo with MUJOCO_GL={backend}: {exc!r}. {GL_HELP}") from exc

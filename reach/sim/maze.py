@@ -40,9 +40,7 @@ class MazeLayout:
 
 LAYOUTS: dict[str, MazeLayout] = {
     "report": MazeLayout(4, 4, start=(0, 0), heaven=(2, 2), hells=((2, 1), (1, 2))),
-    "cliff": MazeLayout(
-        10, 4, start=(0, 3), heaven=(9, 3), hells=tuple((c, 3) for c in range(1, 9))
-    ),
+    "cliff": MazeLayout(10, 4, start=(0, 3), heaven=(9, 3), hells=tuple((c, 3) for c in range(1, 9))),
 }
 
 
@@ -62,9 +60,7 @@ class MazeEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
     CELL = 40
 
-    def __init__(
-        self, layout: str = "report", max_steps: int = 1000, render_mode: str | None = None
-    ):
+    def __init__(self, layout: str = "report", max_steps: int = 1000, render_mode: str | None = None):
         if layout not in LAYOUTS:
             raise refuse_unknown("maze layout", layout, list(LAYOUTS))
         if max_steps < 1:
@@ -88,9 +84,7 @@ class MazeEnv(gym.Env):
         """The ``(col, row)`` cell of an observation index."""
         return (int(state) % self.layout.width, int(state) // self.layout.width)
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[int, dict]:
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, dict]:
         """Put the explorer on the start cell."""
         super().reset(seed=seed)
         self.pos = self.layout.start
@@ -131,13 +125,9 @@ class MazeEnv(gym.Env):
         for j in range(lay.height + 1):
             cv2.line(img, (0, j * c), (lay.width * c, j * c), (0, 0, 0), 1)
         for col, row in lay.hells:
-            cv2.rectangle(
-                img, (col * c + 5, row * c + 5), (col * c + c - 5, row * c + c - 5), (0, 0, 0), -1
-            )
+            cv2.rectangle(img, (col * c + 5, row * c + 5), (col * c + c - 5, row * c + c - 5), (0, 0, 0), -1)
         hc, hr = lay.heaven
         cv2.circle(img, (hc * c + c // 2, hr * c + c // 2), c // 2 - 5, (240, 200, 0), -1)
         pc, pr = self.pos
-        cv2.rectangle(
-            img, (pc * c + 5, pr * c + 5), (pc * c + c - 5, pr * c + c - 5), (220, 30, 30), -1
-        )
+        cv2.rectangle(img, (pc * c + 5, pr * c + 5), (pc * c + c - 5, pr * c + c - 5), (220, 30, 30), -1)
         return img

@@ -21,10 +21,7 @@ class ArmPhysics:
         self.data = mujoco.MjData(model)
         self.n_joints = model.njnt
         self._qpos_adr = np.array(
-            [
-                model.jnt_qposadr[model.joint(f"{ARM_PREFIX}joint{i + 1}").id]
-                for i in range(self.n_joints)
-            ]
+            [model.jnt_qposadr[model.joint(f"{ARM_PREFIX}joint{i + 1}").id] for i in range(self.n_joints)]
         )
         self._fingertip = model.site(f"{ARM_PREFIX}fingertip").id
         self._target_mocap = model.body_mocapid[model.body("target").id]

@@ -210,9 +210,7 @@ class BatchedAsyncVectorEnv(VectorEnv):
             try:
                 status, payload = pipe.recv()
             except EOFError:
-                raise RuntimeError(
-                    f"env worker {i} died (exit code {self._procs[i].exitcode})"
-                ) from None
+                raise RuntimeError(f"env worker {i} died (exit code {self._procs[i].exitcode})") from None
             if status == "error":
                 raise RuntimeError(f"env worker {i} failed:\n{payload}")
             results.append(payload)
@@ -235,9 +233,7 @@ class BatchedAsyncVectorEnv(VectorEnv):
         infos = self._gather()
         return self._obs.copy(), _concat_info(infos, [s.stop - s.start for s in self._slices])
 
-    def step(
-        self, actions: Any
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step every env (an env whose episode ended last step is reset instead)."""
         actions = np.asarray(actions)
         if len(actions) != self.num_envs:

@@ -63,9 +63,7 @@ class Range:
     def contains(self, value: np.ndarray | float) -> bool:
         """Whether ``value`` lies inside the range in every component."""
         v = np.atleast_1d(np.asarray(value, dtype=float))
-        return bool(
-            np.all(v >= np.array(self.low) - 1e-12) and np.all(v <= np.array(self.high) + 1e-12)
-        )
+        return bool(np.all(v >= np.array(self.low) - 1e-12) and np.all(v <= np.array(self.high) + 1e-12))
 
 
 def fixed(*values: float) -> Range:
@@ -132,9 +130,7 @@ class LightingSpec:
     )
     pos_offset: Range = _r(fixed(0.0, 0.0, 0.0), 3, -3.0, 3.0, "added to each light's position (m)")
     dir_offset: Range = _r(fixed(0.0, 0.0, 0.0), 3, -1.0, 1.0, "added to each light's direction")
-    diffuse: Range = _r(
-        fixed(0.55, 0.55, 0.55), 3, 0.0, 1.0, "diffuse RGB of the key light (others x0.55)"
-    )
+    diffuse: Range = _r(fixed(0.55, 0.55, 0.55), 3, 0.0, 1.0, "diffuse RGB of the key light (others x0.55)")
     ambient: Range = _r(fixed(0.0, 0.0, 0.0), 3, 0.0, 1.0, "ambient RGB of each light")
     specular: Range = _r(fixed(0.1, 0.1, 0.1), 3, 0.0, 1.0, "specular RGB of each light")
     headlight_ambient: Range = _r(fixed(0.35), 1, 0.0, 1.0, "headlight ambient (grey)")
@@ -147,9 +143,7 @@ class CameraSpec:
     """Offsets of the fixed camera from its pose in the scene."""
 
     pos_offset: Range = _r(fixed(0.0, 0.0, 0.0), 3, -1.0, 1.0, "position offset (m)")
-    rot_offset: Range = _r(
-        fixed(0.0, 0.0, 0.0), 3, -30.0, 30.0, "roll, pitch, yaw offsets (degrees)"
-    )
+    rot_offset: Range = _r(fixed(0.0, 0.0, 0.0), 3, -30.0, 30.0, "roll, pitch, yaw offsets (degrees)")
     fovy: Range = _r(fixed(50.0), 1, 10.0, 120.0, "vertical field of view (degrees)")
 
 
@@ -195,9 +189,7 @@ class AppearanceSpec:
     colors: ColorsSpec = field(default_factory=ColorsSpec)
     table_texture: TextureSpec = field(default_factory=TextureSpec)
     background_texture: TextureSpec = field(
-        default_factory=lambda: TextureSpec(
-            color1=fixed(0.25, 0.27, 0.30), color2=fixed(0.20, 0.22, 0.25)
-        )
+        default_factory=lambda: TextureSpec(color1=fixed(0.25, 0.27, 0.30), color2=fixed(0.20, 0.22, 0.25))
     )
     arm_material: MaterialSpec = field(default_factory=lambda: MaterialSpec(specular=fixed(0.1)))
     table_material: MaterialSpec = field(default_factory=MaterialSpec)
@@ -234,9 +226,7 @@ def _parse_range(value: Any, dim: int, bounds: tuple[float, float], where: str) 
             and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
         ):
             return tuple(float(x) for x in v)
-        raise AppearanceError(
-            f"{where}: expected {'a number' if dim == 1 else f'{dim} numbers'}, got {v!r}"
-        )
+        raise AppearanceError(f"{where}: expected {'a number' if dim == 1 else f'{dim} numbers'}, got {v!r}")
 
     if isinstance(value, Range):
         low, high = value.low, value.high
@@ -261,9 +251,7 @@ def _parse_range(value: Any, dim: int, bounds: tuple[float, float], where: str) 
         raise AppearanceError(f"{where}: low {list(low)} is above high {list(high)}")
     lo_b, hi_b = bounds
     if min(low) < lo_b or max(high) > hi_b:
-        raise AppearanceError(
-            f"{where}: values must lie in [{lo_b}, {hi_b}], got {list(low)}..{list(high)}"
-        )
+        raise AppearanceError(f"{where}: values must lie in [{lo_b}, {hi_b}], got {list(low)}..{list(high)}")
     return Range(low, high)
 
 
@@ -311,28 +299,20 @@ def _parse(cls: type, data: Any, where: str) -> Any:
                 or not items
                 or not all(isinstance(v, str) for v in items)
             ):
-                raise AppearanceError(
-                    f"{here}: expected a list of names from {', '.join(meta['choices'])}"
-                )
+                raise AppearanceError(f"{here}: expected a list of names from {', '.join(meta['choices'])}")
             bad = [v for v in items if v not in meta["choices"]]
             if bad:
-                raise AppearanceError(
-                    f"{here}: unknown {bad[0]!r}; valid: {', '.join(meta['choices'])}"
-                )
+                raise AppearanceError(f"{here}: unknown {bad[0]!r}; valid: {', '.join(meta['choices'])}")
             kwargs[name] = tuple(items)
         else:  # (low, high) integer counts
             lo, hi = meta["bounds"]
-            pair = (
-                [value, value] if isinstance(value, int) and not isinstance(value, bool) else value
-            )
+            pair = [value, value] if isinstance(value, int) and not isinstance(value, bool) else value
             if (
                 not isinstance(pair, (list, tuple))
                 or len(pair) != 2
                 or not all(isinstance(v, int) and not isinstance(v, bool) for v in pair)
             ):
-                raise AppearanceError(
-                    f"{here}: expected an integer or [low, high] integers, got {value!r}"
-                )
+                raise AppearanceError(f"{here}: expected an integer or [low, high] integers, got {value!r}")
             if not lo <= pair[0] <= pair[1] <= hi:
                 raise AppearanceError(f"{here}: need {lo} <= low <= high <= {hi}, got {list(pair)}")
             kwargs[name] = (int(pair[0]), int(pair[1]))
@@ -424,9 +404,7 @@ class Sampled:
 
 def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray) -> Sampled:
     """Draw one episode's appearance (every draw happens whatever is fixed)."""
-    colors = {
-        f.name: getattr(spec.colors, f.name).sample(rng) for f in dataclasses.fields(spec.colors)
-    }
+    colors = {f.name: getattr(spec.colors, f.name).sample(rng) for f in dataclasses.fields(spec.colors)}
     textures = {}
     for name in ("table_texture", "background_texture"):
         t: TextureSpec = getattr(spec, name)
@@ -476,8 +454,7 @@ def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray
                 break
         distractors.append((shape, size, xy, color))
     effects = {
-        f.name: float(getattr(spec.effects, f.name).sample(rng)[0])
-        for f in dataclasses.fields(spec.effects)
+        f.name: float(getattr(spec.effects, f.name).sample(rng)[0]) for f in dataclasses.fields(spec.effects)
     }
     texture_seed, noise_seed = (int(s) for s in rng.integers(2**63, size=2))
     return Sampled(

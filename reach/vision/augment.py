@@ -26,9 +26,7 @@ def random_shift(
         return images
     b, _, h, w = images.shape
     device = images.device
-    shifts = (
-        torch.randint(0, 2 * pad + 1, (b, 2), generator=generator, device="cpu").to(device) - pad
-    )
+    shifts = torch.randint(0, 2 * pad + 1, (b, 2), generator=generator, device="cpu").to(device) - pad
     rows = (torch.arange(h, device=device)[None, :] + shifts[:, :1]).clamp_(0, h - 1)
     cols = (torch.arange(w, device=device)[None, :] + shifts[:, 1:]).clamp_(0, w - 1)
     batch = torch.arange(b, device=device)[:, None, None]

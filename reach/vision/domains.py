@@ -119,8 +119,7 @@ class ReadingsRenderer:
 def _need_arm(target: RenderTarget, name: str) -> ArmPhysics:
     if target.physics is None:
         raise ValueError(
-            f"domain {name!r} needs an arm task (reach-3dof, reach-2dof); "
-            "dm_control tasks support: sim"
+            f"domain {name!r} needs an arm task (reach-3dof, reach-2dof); dm_control tasks support: sim"
         )
     return target.physics
 
@@ -168,9 +167,7 @@ def _parse_readings(name: str) -> tuple[str, float]:
         try:
             noise = float(parts[2])
         except ValueError:
-            raise ValueError(
-                f"domain {name!r}: reading noise {parts[2]!r} is not a number"
-            ) from None
+            raise ValueError(f"domain {name!r}: reading noise {parts[2]!r} is not a number") from None
         if noise < 0:
             raise ValueError(f"domain {name!r}: reading noise must be >= 0")
     if world.startswith(READINGS) or world == "synthetic":

@@ -71,9 +71,7 @@ class CameraEffects:
             sigma = np.sqrt(np.maximum(img, 0) * (0.02 * p["shot_noise"]))
             img = img + sigma * self.rng.standard_normal(img.shape, dtype=np.float32)
         if p["gaussian_noise"] > 0:
-            img = img + self.rng.normal(0.0, p["gaussian_noise"] / 255.0, img.shape).astype(
-                np.float32
-            )
+            img = img + self.rng.normal(0.0, p["gaussian_noise"] / 255.0, img.shape).astype(np.float32)
         out = (np.clip(img, 0, 1) * 255.0).round().astype(np.uint8)
         q = round(p["jpeg_quality"])
         if q > 0:

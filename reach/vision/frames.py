@@ -59,9 +59,7 @@ def observation_grid(cfg: FramesConfig) -> np.ndarray:
             tiles.append(cv2.resize(obs, (tile, tile), interpolation=cv2.INTER_NEAREST))
         env.close()
         label = np.full((tile + 4, label_w, 3), 255, np.uint8)
-        domain = (
-            Path(domain).stem if domain.lower().endswith((".yaml", ".yml", ".toml")) else domain
-        )
+        domain = Path(domain).stem if domain.lower().endswith((".yaml", ".yml", ".toml")) else domain
         cv2.putText(
             label,
             domain,
@@ -73,9 +71,7 @@ def observation_grid(cfg: FramesConfig) -> np.ndarray:
             cv2.LINE_AA,
         )
         rows.append(
-            np.hstack(
-                [label, *[np.pad(t, ((2, 2), (2, 2), (0, 0)), constant_values=255) for t in tiles]]
-            )
+            np.hstack([label, *[np.pad(t, ((2, 2), (2, 2), (0, 0)), constant_values=255) for t in tiles]])
         )
     width = max(r.shape[1] for r in rows)
     return np.vstack(

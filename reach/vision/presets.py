@@ -37,9 +37,7 @@ _PATTERNS = ("solid", "checker", "gradient", "noise", "stripes")
 
 RANDOMIZED = AppearanceSpec(
     name="randomized",
-    colors=ColorsSpec(
-        **{f.name: _around(getattr(_C, f.name), 0.15) for f in dataclasses.fields(_C)}
-    ),
+    colors=ColorsSpec(**{f.name: _around(getattr(_C, f.name), 0.15) for f in dataclasses.fields(_C)}),
     table_texture=TextureSpec(
         kinds=_PATTERNS,
         color1=span((0.3,) * 3, (0.85,) * 3),
@@ -68,9 +66,7 @@ RANDOMIZED = AppearanceSpec(
         rot_offset=span((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
         fovy=span(49.0, 51.0),
     ),
-    distractors=DistractorSpec(
-        count=(0, 3), size=span(0.03, 0.08), color=span((0.0,) * 3, (0.8,) * 3)
-    ),
+    distractors=DistractorSpec(count=(0, 3), size=span(0.03, 0.08), color=span((0.0,) * 3, (0.8,) * 3)),
     effects=EffectsSpec(
         brightness=span(-0.05, 0.05),
         contrast=span(0.9, 1.1),
@@ -107,9 +103,7 @@ REALISTIC = AppearanceSpec(
     ),
     arm_material=MaterialSpec(specular=fixed(0.7), shininess=fixed(0.8)),
     table_material=MaterialSpec(specular=fixed(0.4), shininess=fixed(0.4), reflectance=fixed(0.08)),
-    background_material=MaterialSpec(
-        specular=fixed(0.2), shininess=fixed(0.3), reflectance=fixed(0.05)
-    ),
+    background_material=MaterialSpec(specular=fixed(0.2), shininess=fixed(0.3), reflectance=fixed(0.05)),
     lighting=LightingSpec(
         count=(3, 3),
         pos_offset=fixed(0.8, 0.6, 0.6),
@@ -121,9 +115,7 @@ REALISTIC = AppearanceSpec(
         headlight_diffuse=fixed(0.22),
         shadows=True,
     ),
-    camera=CameraSpec(
-        pos_offset=fixed(0.06, -0.05, 0.1), rot_offset=fixed(2.5, -2.0, 1.5), fovy=fixed(47.0)
-    ),
+    camera=CameraSpec(pos_offset=fixed(0.06, -0.05, 0.1), rot_offset=fixed(2.5, -2.0, 1.5), fovy=fixed(47.0)),
     distractors=DistractorSpec(count=(4, 4), size=fixed(0.09), color=fixed(0.92, 0.92, 0.90)),
     effects=EffectsSpec(
         brightness=fixed(0.06),
@@ -151,9 +143,7 @@ DIM_ROOM = dataclasses.replace(
 MOVED_CAMERA = dataclasses.replace(
     CANONICAL,
     name="moved-camera",
-    camera=CameraSpec(
-        pos_offset=fixed(0.15, -0.10, 0.2), rot_offset=fixed(5.0, -4.0, 8.0), fovy=fixed(55.0)
-    ),
+    camera=CameraSpec(pos_offset=fixed(0.15, -0.10, 0.2), rot_offset=fixed(5.0, -4.0, 8.0), fovy=fixed(55.0)),
 )
 
 PRESETS: dict[str, AppearanceSpec] = {

@@ -30,9 +30,7 @@ TARGET_COLOR = (230, 31, 26)
 class PinholeCamera:
     """The projection of one MuJoCo camera at its pose in the compiled model."""
 
-    def __init__(
-        self, model: mujoco.MjModel, data: mujoco.MjData, camera: str, width: int, height: int
-    ):
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str, width: int, height: int):
         cam = model.camera(camera).id
         mujoco.mj_camlight(model, data)
         self.pos = data.cam_xpos[cam].copy()
@@ -88,9 +86,7 @@ class SyntheticRenderer:
         tip_r = float(model.geom_size[model.geom(f"{ARM_PREFIX}fingertip").id, 0])
         target_geom = model.geom("target").id
         target_r = float(model.geom_size[target_geom, 0])
-        self.target_z = float(
-            physics.data.geom_xpos[target_geom, 2] + model.geom_size[target_geom, 1]
-        )
+        self.target_z = float(physics.data.geom_xpos[target_geom, 2] + model.geom_size[target_geom, 1])
         c = self.camera
         self.link_px = max(1, round(2 * c.pixel_radius(link_r, self.base)))
         self.joint_px = c.pixel_radius(joint_r, self.base)

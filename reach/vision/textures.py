@@ -42,9 +42,7 @@ def make_texture(
         t = xx * np.cos(angle) + yy * np.sin(angle)
         mix = (t - t.min()) / max(1e-6, float(t.max() - t.min()))
     elif kind == "noise":
-        coarse = rng.random((max(2, int(h / period) + 2), max(2, int(w / period) + 2))).astype(
-            np.float32
-        )
+        coarse = rng.random((max(2, int(h / period) + 2), max(2, int(w / period) + 2))).astype(np.float32)
         mix = cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC).clip(0, 1)
     elif kind == "stripes":
         angle = rng.uniform(0, np.pi)
@@ -53,9 +51,7 @@ def make_texture(
     elif kind == "wood":
         cx, cy = rng.uniform(-0.5, 0.5) * w, rng.uniform(-3.0, -2.0) * h
         rings = np.sqrt((xx - cx) ** 2 + ((yy - cy) * 0.25) ** 2) / period
-        grain = cv2.resize(
-            rng.random((8, 64)).astype(np.float32), (w, h), interpolation=cv2.INTER_CUBIC
-        )
+        grain = cv2.resize(rng.random((8, 64)).astype(np.float32), (w, h), interpolation=cv2.INTER_CUBIC)
         mix = (0.5 + 0.5 * np.sin(2 * np.pi * (rings + 0.6 * grain))) ** 2
     else:
         raise ValueError(f"texture kind: unknown {kind!r}; valid: {', '.join(TEXTURE_KINDS)}")

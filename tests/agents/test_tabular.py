@@ -79,9 +79,7 @@ def test_greedy_breaks_ties_at_random_and_epsilon_explores() -> None:
     assert counts.min() > 850  # uniform when never greedy
 
 
-@pytest.mark.parametrize(
-    ("field", "value"), [("learning_rate", 0.0), ("gamma", 1.5), ("epsilon", -0.1)]
-)
+@pytest.mark.parametrize(("field", "value"), [("learning_rate", 0.0), ("gamma", 1.5), ("epsilon", -0.1)])
 def test_bad_tabular_config_names_the_field(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=field):
         QLearning(2, 2, TabularConfig(**{field: value}), np.random.default_rng(0))

@@ -86,8 +86,6 @@ def test_failed_gl_backend_gives_help(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_missing_backend_fails_with_help_in_a_fresh_process() -> None:
     env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
     code = "import reach, gymnasium as g; e = g.make('reach/Reach3DoF-v0'); e.reset(seed=0)"
-    proc = subprocess.run(
-        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
-    )
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode != 0
     assert "libosmesa6" in proc.stderr or "OSMesa" in proc.stderr

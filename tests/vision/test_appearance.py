@@ -126,9 +126,7 @@ def test_sampling_is_seeded_and_covers_the_ranges() -> None:
         assert RANDOMIZED.colors.target.contains(s.colors["target"])
         assert 1 <= s.lights_on <= 2 and len(s.distractors) <= 3
         for _, size, xy, _ in s.distractors:
-            assert (
-                np.linalg.norm(xy - np.array([0.3, 0.3])) >= RANDOMIZED.distractors.clearance + size
-            )
+            assert np.linalg.norm(xy - np.array([0.3, 0.3])) >= RANDOMIZED.distractors.clearance + size
 
 
 def to_data_equal(a: object, b: object) -> bool:

@@ -105,9 +105,7 @@ def test_random_shift_is_a_crop_of_the_edge_padded_image() -> None:
 
 
 def test_color_jitter() -> None:
-    x = torch.randint(
-        0, 256, (4, 3, 8, 8), dtype=torch.uint8, generator=torch.Generator().manual_seed(0)
-    )
+    x = torch.randint(0, 256, (4, 3, 8, 8), dtype=torch.uint8, generator=torch.Generator().manual_seed(0))
     assert torch.equal(color_jitter(x, 0, 0, 0), x)
     out = color_jitter(x, generator=torch.Generator().manual_seed(3))
     assert out.dtype == torch.uint8 and out.shape == x.shape and not torch.equal(out, x)

@@ -28,9 +28,7 @@ def _render(spec: AppearanceSpec, seed: int = 0) -> np.ndarray:
     physics = ArmPhysics(build_model(get_task("reach-3dof").config, SIZE, SIZE))
     physics.set_joint_angles(POSE)
     physics.set_target(TARGET)
-    renderer = DomainRenderer(
-        RenderTarget(physics.model, physics.data, SIZE, SIZE, CAMERA, physics), spec
-    )
+    renderer = DomainRenderer(RenderTarget(physics.model, physics.data, SIZE, SIZE, CAMERA, physics), spec)
     renderer.reset(np.random.default_rng(seed))
     image = renderer.render()
     renderer.close()
@@ -127,9 +125,7 @@ def test_variants_cover_every_parameter() -> None:
     assert _all_leaf_paths() - tested <= exempt, _all_leaf_paths() - tested - exempt
 
 
-@pytest.mark.parametrize(
-    ("path", "value", "context"), SPEC_VARIANTS, ids=[v[0] for v in SPEC_VARIANTS]
-)
+@pytest.mark.parametrize(("path", "value", "context"), SPEC_VARIANTS, ids=[v[0] for v in SPEC_VARIANTS])
 def test_each_parameter_changes_the_image_and_nothing_else_does(
     path: str, value: object, context: dict
 ) -> None:
@@ -153,9 +149,7 @@ def test_canonical_spec_reproduces_the_sim_domain() -> None:
     assert np.array_equal(sim, _render(CANONICAL))
 
 
-@pytest.mark.parametrize(
-    "domain", [d for d in domain_names() if d != "sim"] + ["readings:realistic:0.05"]
-)
+@pytest.mark.parametrize("domain", [d for d in domain_names() if d != "sim"] + ["readings:realistic:0.05"])
 def test_domains_are_seeded_byte_for_byte(domain: str) -> None:
     def frames(seed: int) -> list[bytes]:
         env = make_env("reach-3dof", domain=domain, image_size=32)
@@ -191,9 +185,7 @@ def _marker_centroids(physics: ArmPhysics, size: int) -> dict[str, np.ndarray]:
     """Centroid of each joint/fingertip marker in a MuJoCo segmentation render where every
     other geom is hidden (so no occlusion biases the centroid)."""
     model = physics.model
-    names = [f"{ARM_PREFIX}joint{i + 1}" for i in range(physics.n_joints)] + [
-        f"{ARM_PREFIX}fingertip"
-    ]
+    names = [f"{ARM_PREFIX}joint{i + 1}" for i in range(physics.n_joints)] + [f"{ARM_PREFIX}fingertip"]
     out = {}
     renderer = mujoco.Renderer(model, size, size)
     renderer.enable_segmentation_rendering()
