@@ -12,6 +12,7 @@ from tyro.conf import OmitSubcommandPrefixes, Suppress, subcommand
 from reach.bench.env import BenchEnvConfig
 from reach.classic import ClassicConfig
 from reach.demo import DemoConfig
+from reach.train import TrainConfig
 from reach.vision.frames import FramesConfig
 
 
@@ -29,6 +30,7 @@ class Bench:
 
 
 Command = Union[  # noqa: UP007
+    Annotated[TrainConfig, subcommand("train", description=TrainConfig.__doc__)],
     Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
     Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
     Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
@@ -48,6 +50,10 @@ def main(argv: list[str] | None = None) -> int:
             from reach.vision.frames import run as run_frames
 
             run_frames(cmd)
+        elif isinstance(cmd, TrainConfig):
+            from reach.train import train
+
+            train(cmd)
         elif isinstance(cmd, ClassicConfig):
             from reach.classic import run as run_classic
 

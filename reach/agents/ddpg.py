@@ -1,0 +1,265 @@
+"""DDPG for continuous actions, in the DrQ-v2 manner: a critic-trained encoder shared with
+the actor, twin critics with the clipped minimum, n-step returns, scheduled Gaussian
+exploration noise, random-shift augmentation of image batches."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from reach.agents.encoders import is_image_space, make_encoder, soft_update
+from reach.agents.replay import Batch
+from reach.vision.augment import random_shift
+
+
+@dataclass(frozen=True)
+class DDPGConfig:
+    """DDPG hyperparameters (every one is a ``reach train --ddpg.*`` flag)."""
+
+    learning_rate: float = 3e-4
+    """Adam step size of actor, critic and encoder."""
+    gamma: float = 0.95
+    """Discount."""
+    batch_size: int = 64
+    """Transitions per update."""
+    buffer_size: int = 100_000
+    """Replay capacity in frames."""
+    learning_starts: int = 2_000
+    """Env steps of uniform random actions before learning."""
+    train_freq: int = 2
+    """Env steps per update (DrQ-v2 updates every 2 steps)."""
+    n_step: int = 3
+    """n-step returns."""
+    tau: float = 0.01
+    """Polyak weight of the target critic."""
+    std_start: float = 1.0
+    """Exploration noise std at the start of the schedule."""
+    std_end: float = 0.1
+    """Exploration noise std at its end."""
+    std_steps: int = 100_000
+    """Env steps over which the std decays linearly."""
+    std_clip: float = 0.3
+    """Clip of the target-policy smoothing noise."""
+    feature_dim: int = 50
+    """Size of the actor and critic trunk (LayerNorm + tanh over encoder features)."""
+    hidden: int = 256
+    """Units of the actor and critic MLPs."""
+    shift_pad: int = 4
+    """Random-shift augmentation pad (pixels); 0 turns it off."""
+
+    def validate(self) -> None:
+        """Refuse values that cannot train, naming the field."""
+        if not self.learning_rate > 0:
+            raise ValueError(f"ddpg.learning_rate: must be positive, got {self.learning_rate}")
+        if not 0 <= self.gamma <= 1:
+            raise ValueError(f"ddpg.gamma: in [0, 1], got {self.gamma}")
+        for name in (
+            "batch_size",
+            "buffer_size",
+            "train_freq",
+            "n_step",
+            "std_steps",
+            "feature_dim",
+            "hidden",
+        ):
+            if getattr(self, name) < 1:
+                raise ValueError(f"ddpg.{name}: must be at least 1, got {getattr(self, name)}")
+        if self.batch_size > self.buffer_size:
+            raise ValueError(
+                f"ddpg.batch_size {self.batch_size} is larger than ddpg.buffer_size {self.buffer_size}"
+            )
+        if self.learning_starts < 0 or self.shift_pad < 0:
+            raise ValueError("ddpg.learning_starts and ddpg.shift_pad must be >= 0")
+        if not 0 < self.tau <= 1:
+            raise ValueError(f"ddpg.tau: in (0, 1], got {self.tau}")
+        for name in ("std_start", "std_end", "std_clip"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"ddpg.{name}: must be >= 0, got {getattr(self, name)}")
+
+
+class Actor(nn.Module):
+    """Trunk (Linear, LayerNorm, tanh) and a tanh policy head."""
+
+    def __init__(self, in_dim: int, action_dim: int, feature_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.trunk = nn.Sequential(nn.Linear(in_dim, feature_dim), nn.LayerNorm(feature_dim), nn.Tanh())
+        self.policy = nn.Sequential(
+            nn.Linear(feature_dim, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, action_dim),
+        )
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        """Mean action in [-1, 1]."""
+        return torch.tanh(self.policy(self.trunk(h)))
+
+
+class Critic(nn.Module):
+    """Trunk and two Q heads (clipped double Q)."""
+
+    def __init__(self, in_dim: int, action_dim: int, feature_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.trunk = nn.Sequential(nn.Linear(in_dim, feature_dim), nn.LayerNorm(feature_dim), nn.Tanh())
+
+        def head() -> nn.Module:
+            return nn.Sequential(
+                nn.Linear(feature_dim + action_dim, hidden),
+                nn.ReLU(),
+                nn.Linear(hidden, hidden),
+                nn.ReLU(),
+                nn.Linear(hidden, 1),
+            )
+
+        self.q1, self.q2 = head(), head()
+
+    def forward(self, h: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Both Q estimates ``(B,)``."""
+        x = torch.cat([self.trunk(h), action], dim=-1)
+        return self.q1(x).squeeze(-1), self.q2(x).squeeze(-1)
+
+
+class DDPG:
+    """DrQ-v2-style DDPG.
+
+    Args:
+        obs_space: single-env observation space (uint8 images or flat vectors).
+        action_space: ``Box`` in [-1, 1].
+        cfg: hyperparameters.
+        total_steps: length of the run (unused by the schedule, kept for symmetry with DQN).
+        device: torch device.
+        seed: seed of the initialisation, the exploration noise and the augmentation.
+    """
+
+    def __init__(
+        self,
+        obs_space: gym.spaces.Space,
+        action_space: gym.spaces.Space,
+        cfg: DDPGConfig,
+        total_steps: int,
+        device: torch.device,
+        seed: int,
+    ) -> None:
+        if not isinstance(action_space, gym.spaces.Box) or len(action_space.shape) != 1:
+            raise ValueError(f"DDPG needs a flat Box action space, got {action_space}")
+        cfg.validate()
+        self.cfg, self.device, self.total_steps = cfg, device, total_steps
+        self.action_dim = int(action_space.shape[0])
+        self.low = np.asarray(action_space.low, dtype=np.float32)
+        self.high = np.asarray(action_space.high, dtype=np.float32)
+        torch.manual_seed(seed)
+        self.images = is_image_space(obs_space)
+        self.encoder = make_encoder(obs_space).to(device)
+        d = self.encoder.out_dim
+        self.actor = Actor(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
+        self.critic = Critic(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.encoder_opt = torch.optim.Adam(self.encoder.parameters(), lr=cfg.learning_rate)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.learning_rate)
+        self.rng = np.random.default_rng(seed)
+        self.torch_gen = torch.Generator().manual_seed(seed)
+        self.step = 0
+        self.updates = 0
+
+    def std(self) -> float:
+        """Exploration std on its linear schedule."""
+        frac = min(1.0, self.step / self.cfg.std_steps)
+        return self.cfg.std_start + frac * (self.cfg.std_end - self.cfg.std_start)
+
+    def _scale(self, a: np.ndarray) -> np.ndarray:
+        return self.low + (a + 1.0) * 0.5 * (self.high - self.low)
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, eval_mode: bool = False) -> np.ndarray:
+        """Mean action (eval) or mean plus clipped-range Gaussian noise; uniform before learning."""
+        n = len(obs)
+        if not eval_mode and self.step < self.cfg.learning_starts:
+            return self._scale(self.rng.uniform(-1, 1, size=(n, self.action_dim)).astype(np.float32))
+        mu = self.actor(self.encoder(torch.as_tensor(obs, device=self.device))).cpu().numpy()
+        if not eval_mode:
+            mu = np.clip(mu + self.rng.normal(0.0, self.std(), size=mu.shape), -1.0, 1.0)
+        return self._scale(mu.astype(np.float32))
+
+    def _augment(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.images or self.cfg.shift_pad == 0:
+            return x
+        # random_shift works on (B, C, H, W); our images are (B, H, W, C)
+        shifted = random_shift(x.permute(0, 3, 1, 2), self.cfg.shift_pad, self.torch_gen)
+        return shifted.permute(0, 2, 3, 1)
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        """One critic (and encoder) step, then one actor step on detached features."""
+        dev = self.device
+        obs = self._augment(torch.as_tensor(batch.obs, device=dev))
+        next_obs = self._augment(torch.as_tensor(batch.next_obs, device=dev))
+        # Actions were stored in env units; the networks work in [-1, 1].
+        low, high = torch.as_tensor(self.low, device=dev), torch.as_tensor(self.high, device=dev)
+        action = 2.0 * (torch.as_tensor(batch.action, device=dev).float() - low) / (high - low) - 1.0
+        reward = torch.as_tensor(batch.reward, device=dev)
+        discount = torch.as_tensor(batch.discount, device=dev)
+        h = self.encoder(obs)
+        with torch.no_grad():
+            h_next = self.encoder(next_obs)
+            mu = self.actor(h_next)
+            noise = (torch.randn(mu.shape, generator=self.torch_gen) * self.std()).clamp(
+                -self.cfg.std_clip, self.cfg.std_clip
+            )
+            next_a = (mu + noise.to(dev)).clamp(-1.0, 1.0)
+            tq1, tq2 = self.critic_target(h_next, next_a)
+            target = reward + discount * torch.min(tq1, tq2)
+        q1, q2 = self.critic(h, action)
+        critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        self.encoder_opt.zero_grad(set_to_none=True)
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+        self.encoder_opt.step()
+        # Actor on detached features: the encoder learns from the critic only (DrQ-v2).
+        hd = h.detach()
+        a = self.actor(hd)
+        aq1, aq2 = self.critic(hd, a)
+        actor_loss = -torch.min(aq1, aq2).mean()
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_opt.step()
+        soft_update(self.critic_target, self.critic, self.cfg.tau)
+        self.updates += 1
+        return {
+            "critic_loss": float(critic_loss.detach()),
+            "actor_loss": float(actor_loss.detach()),
+            "q_mean": float(q1.detach().mean()),
+            "std": self.std(),
+        }
+
+    # -- checkpoints ------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Networks, optimisers, counters and RNG states."""
+        return {
+            "encoder": self.encoder.state_dict(),
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "encoder_opt": self.encoder_opt.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "step": self.step,
+            "updates": self.updates,
+            "rng": self.rng.bit_generator.state,
+            "torch_gen": self.torch_gen.get_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict` output."""
+        for name in ("encoder", "actor", "critic", "critic_target", "encoder_opt", "actor_opt", "critic_opt"):
+            getattr(self, name).load_state_dict(state[name])
+        self.step, self.updates = int(state["step"]), int(state["updates"])
+        self.rng.bit_generator.state = state["rng"]
+        self.torch_gen.set_state(state["torch_gen"])

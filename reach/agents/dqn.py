@@ -1,0 +1,214 @@
+"""DQN for discrete actions: double DQN, dueling head, n-step returns, target network
+(hard copies or Polyak), epsilon schedule, Huber loss, gradient clipping."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from reach.agents.encoders import make_encoder, soft_update
+from reach.agents.replay import Batch
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """DQN hyperparameters (every one is a ``reach train --dqn.*`` flag)."""
+
+    learning_rate: float = 2.5e-4
+    """Adam step size."""
+    gamma: float = 0.95
+    """Discount (short reaching episodes: 0.95 looks about 20 steps ahead)."""
+    batch_size: int = 32
+    """Transitions per update."""
+    buffer_size: int = 100_000
+    """Replay capacity in frames."""
+    learning_starts: int = 2_000
+    """Env steps of random-ish experience before the first update."""
+    train_freq: int = 4
+    """Env steps (summed over parallel envs) per gradient update."""
+    gradient_steps: int = 1
+    """Updates each time ``train_freq`` steps have passed."""
+    n_step: int = 3
+    """n-step returns."""
+    target_update_interval: int = 1_000
+    """Env steps between target-network updates."""
+    tau: float = 1.0
+    """Target update weight: 1.0 copies (hard), below 1 averages (Polyak)."""
+    eps_start: float = 1.0
+    """Exploration at step 0."""
+    eps_end: float = 0.05
+    """Exploration after the schedule."""
+    eps_fraction: float = 0.2
+    """Fraction of the run over which epsilon decays linearly."""
+    max_grad_norm: float = 10.0
+    """Gradient clipping (global norm)."""
+    double: bool = True
+    """Double DQN: the online net picks the next action, the target net scores it."""
+    dueling: bool = True
+    """Dueling head: value plus mean-centred advantages."""
+    hidden: int = 256
+    """Units of the head's hidden layer."""
+
+    def validate(self) -> None:
+        """Refuse values that cannot train, naming the field."""
+        if not self.learning_rate > 0:
+            raise ValueError(f"dqn.learning_rate: must be positive, got {self.learning_rate}")
+        if not 0 <= self.gamma <= 1:
+            raise ValueError(f"dqn.gamma: in [0, 1], got {self.gamma}")
+        for name in (
+            "batch_size",
+            "buffer_size",
+            "train_freq",
+            "gradient_steps",
+            "n_step",
+            "target_update_interval",
+            "hidden",
+        ):
+            if getattr(self, name) < 1:
+                raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
+        if self.learning_starts < 0:
+            raise ValueError(f"dqn.learning_starts: must be >= 0, got {self.learning_starts}")
+        if self.batch_size > self.buffer_size:
+            raise ValueError(
+                f"dqn.batch_size {self.batch_size} is larger than dqn.buffer_size {self.buffer_size}"
+            )
+        if not 0 < self.tau <= 1:
+            raise ValueError(f"dqn.tau: in (0, 1], got {self.tau}")
+        for name in ("eps_start", "eps_end", "eps_fraction"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"dqn.{name}: in [0, 1], got {getattr(self, name)}")
+        if not self.max_grad_norm > 0:
+            raise ValueError(f"dqn.max_grad_norm: must be positive, got {self.max_grad_norm}")
+
+
+class QNetwork(nn.Module):
+    """Encoder plus a (dueling) head over the discrete actions."""
+
+    def __init__(self, obs_space: gym.spaces.Space, n_actions: int, hidden: int, dueling: bool) -> None:
+        super().__init__()
+        self.encoder = make_encoder(obs_space)
+        d = self.encoder.out_dim
+        self.dueling = dueling
+        self.advantage = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
+        self.value = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, 1)) if dueling else None
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Q-values ``(B, n_actions)``."""
+        h = self.encoder(obs)
+        adv = self.advantage(h)
+        if self.value is None:
+            return adv
+        return self.value(h) + adv - adv.mean(dim=1, keepdim=True)
+
+
+class DQN:
+    """Double, dueling, n-step DQN.
+
+    Args:
+        obs_space: single-env observation space (uint8 images or flat vectors).
+        action_space: ``Discrete``.
+        cfg: hyperparameters.
+        total_steps: length of the run, for the epsilon schedule.
+        device: torch device.
+        seed: seed of the network initialisation and of exploration.
+    """
+
+    def __init__(
+        self,
+        obs_space: gym.spaces.Space,
+        action_space: gym.spaces.Space,
+        cfg: DQNConfig,
+        total_steps: int,
+        device: torch.device,
+        seed: int,
+    ) -> None:
+        if not isinstance(action_space, gym.spaces.Discrete):
+            raise ValueError(f"DQN needs a Discrete action space, got {action_space}")
+        cfg.validate()
+        self.cfg, self.device, self.total_steps = cfg, device, max(1, total_steps)
+        self.n_actions = int(action_space.n)
+        torch.manual_seed(seed)
+        self.q = QNetwork(obs_space, self.n_actions, cfg.hidden, cfg.dueling).to(device)
+        self.q_target = copy.deepcopy(self.q).requires_grad_(False)
+        self.optimizer = torch.optim.Adam(self.q.parameters(), lr=cfg.learning_rate)
+        self.rng = np.random.default_rng(seed)
+        self.step = 0
+        self.updates = 0
+        self._last_target_step = 0
+
+    def epsilon(self) -> float:
+        """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_fraction`` of the run."""
+        frac = min(1.0, self.step / (self.cfg.eps_fraction * self.total_steps + 1e-9))
+        return self.cfg.eps_start + frac * (self.cfg.eps_end - self.cfg.eps_start)
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, eval_mode: bool = False) -> np.ndarray:
+        """Actions for a batch of observations: greedy, or epsilon-greedy when training."""
+        q = self.q(torch.as_tensor(obs, device=self.device))
+        actions = q.argmax(dim=1).cpu().numpy()
+        if not eval_mode:
+            explore = self.rng.random(len(actions)) < self.epsilon()
+            actions = np.where(explore, self.rng.integers(self.n_actions, size=len(actions)), actions)
+        return actions.astype(np.int64)
+
+    def update(self, batch: Batch) -> dict[str, float]:
+        """One gradient step on an n-step batch; returns the loss and value statistics."""
+        dev = self.device
+        obs = torch.as_tensor(batch.obs, device=dev)
+        next_obs = torch.as_tensor(batch.next_obs, device=dev)
+        action = torch.as_tensor(batch.action, device=dev).long()
+        reward = torch.as_tensor(batch.reward, device=dev)
+        discount = torch.as_tensor(batch.discount, device=dev)
+        with torch.no_grad():
+            next_q_target = self.q_target(next_obs)
+            if self.cfg.double:
+                best = self.q(next_obs).argmax(dim=1, keepdim=True)
+                next_v = next_q_target.gather(1, best).squeeze(1)
+            else:
+                next_v = next_q_target.max(dim=1).values
+            target = reward + discount * next_v
+        q = self.q(obs).gather(1, action[:, None]).squeeze(1)
+        loss = F.smooth_l1_loss(q, target)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        grad_norm = nn.utils.clip_grad_norm_(self.q.parameters(), self.cfg.max_grad_norm)
+        self.optimizer.step()
+        self.updates += 1
+        if self.cfg.tau < 1.0:
+            soft_update(self.q_target, self.q, self.cfg.tau)
+        elif self.step - self._last_target_step >= self.cfg.target_update_interval:
+            soft_update(self.q_target, self.q, 1.0)
+            self._last_target_step = self.step
+        return {
+            "loss": float(loss.detach()),
+            "q_mean": float(q.detach().mean()),
+            "grad_norm": float(grad_norm),
+        }
+
+    # -- checkpoints ------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything needed to continue exactly: networks, optimiser, counters, RNG."""
+        return {
+            "q": self.q.state_dict(),
+            "q_target": self.q_target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "step": self.step,
+            "updates": self.updates,
+            "last_target_step": self._last_target_step,
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict` output."""
+        self.q.load_state_dict(state["q"])
+        self.q_target.load_state_dict(state["q_target"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.step, self.updates = int(state["step"]), int(state["updates"])
+        self._last_target_step = int(state["last_target_step"])
+        self.rng.bit_generator.state = state["rng"]

@@ -1,0 +1,97 @@
+"""Observation encoders and the pieces the deep agents share (soft update, device, threads).
+
+The convolutional encoder is chosen for CPU speed: an 8x8 stride-4 first layer (the
+Nature DQN stem) shrinks a 64x64 image to 15x15 at once, so the later layers touch 18x
+fewer positions than after a 5x5 stride-2 stem; measured on 2 cores (DESIGN.md) that is
+about 140 updates/s at batch 32 against 18/s. Output sizes are inferred from the
+observation space with a dummy forward pass, never hard-coded.
+"""
+
+from __future__ import annotations
+
+import os
+
+import gymnasium as gym
+import torch
+from torch import nn
+
+
+def pick_device(requested: str = "auto") -> torch.device:
+    """CUDA when present (``auto``), else CPU; ``cpu``/``cuda`` force one."""
+    if requested == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if requested not in ("cpu", "cuda"):
+        raise ValueError(f"device: auto, cpu or cuda, got {requested!r}")
+    if requested == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device: cuda requested but no CUDA device is available")
+    return torch.device(requested)
+
+
+def set_threads(num_envs_workers: int = 0) -> int:
+    """Use the cores left after env workers (at least 1) for torch's intra-op threads."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    threads = max(1, cores - num_envs_workers)
+    torch.set_num_threads(threads)
+    return threads
+
+
+def is_image_space(space: gym.spaces.Space) -> bool:
+    """uint8 ``(H, W, C)`` Box spaces are images."""
+    return isinstance(space, gym.spaces.Box) and space.dtype == "uint8" and len(space.shape) == 3
+
+
+class ConvEncoder(nn.Module):
+    """uint8 ``(B, H, W, C)`` images to features: /255 here, nowhere earlier."""
+
+    def __init__(self, obs_shape: tuple[int, int, int]) -> None:
+        super().__init__()
+        h, w, c = obs_shape
+        self.net = nn.Sequential(
+            nn.Conv2d(c, 32, 8, stride=4),
+            nn.ReLU(),
+            nn.Conv2d(32, 64, 4, stride=2),
+            nn.ReLU(),
+            nn.Conv2d(64, 64, 3, stride=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        try:
+            with torch.no_grad():
+                self.out_dim = int(self.net(torch.zeros(1, c, h, w)).shape[1])
+        except RuntimeError:
+            raise ValueError(
+                f"images of {h}x{w} are too small for the conv encoder (36x36 at least)"
+            ) from None
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Encode a batch of uint8 HWC images."""
+        return self.net(obs.permute(0, 3, 1, 2).float().div_(255.0))
+
+
+class MLPEncoder(nn.Module):
+    """Vector observations to features."""
+
+    def __init__(self, obs_dim: int, hidden: int = 256) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(obs_dim, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU())
+        self.out_dim = hidden
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Encode a batch of float vectors."""
+        return self.net(obs.float())
+
+
+def make_encoder(space: gym.spaces.Space) -> nn.Module:
+    """A conv encoder for uint8 images, an MLP for flat vectors; anything else is refused."""
+    if is_image_space(space):
+        return ConvEncoder(tuple(space.shape))
+    if isinstance(space, gym.spaces.Box) and len(space.shape) == 1:
+        return MLPEncoder(space.shape[0])
+    raise ValueError(f"observation space {space} is neither uint8 (H, W, C) images nor a flat vector")
+
+
+@torch.no_grad()
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """Polyak averaging: ``target = (1 - tau) * target + tau * source`` (tau 1: hard copy)."""
+    for t, s in zip(target.parameters(), source.parameters(), strict=True):
+        t.lerp_(s, tau)

@@ -1,0 +1,217 @@
+"""Replay memory that stores every frame once, for any number of parallel envs.
+
+Each env owns a contiguous segment of a preallocated ring. A segment holds the sequence
+of observations as they arrive; the transition that starts at slot ``t`` has its next
+observation in slot ``t + 1``. When an episode ends, its final observation takes one slot
+of its own (flagged: no action leaves it) and the next episode starts in the slot after:
+one extra frame per episode instead of a second copy of every frame (SB3's
+``ReplayBuffer`` keeps ``observations`` and ``next_observations``).
+
+Termination and truncation stay distinct: an n-step target stops at the first episode
+end inside its window, and bootstraps from the observation there unless the episode
+*terminated* (the bug class of SB3 #934 and CleanRL #460: a time-limit end is not a
+terminal state). Frame stacking, if used, happens at sample time and never reaches into
+the previous episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Batch:
+    """Sampled n-step transitions (NumPy; the agent moves them to its device)."""
+
+    obs: np.ndarray
+    """``(B, *obs_shape)``; uint8 images stay uint8."""
+    action: np.ndarray
+    """``(B,)`` int64 or ``(B, action_dim)`` float32."""
+    reward: np.ndarray
+    """``(B,)`` float32: ``sum_i gamma^i r_{t+i}`` up to the window end or episode end."""
+    discount: np.ndarray
+    """``(B,)`` float32: ``gamma^k`` for the k steps summed, 0 where the episode terminated."""
+    next_obs: np.ndarray
+    """``(B, *obs_shape)``: the observation to bootstrap from."""
+
+
+class ReplayBuffer:
+    """Preallocated n-step replay.
+
+    Args:
+        capacity: total slots (frames) across all envs.
+        obs_shape: shape of one observation, e.g. ``(64, 64, 3)``.
+        obs_dtype: ``np.uint8`` for images, ``np.float32`` for vectors.
+        action_shape: ``()`` for discrete actions, ``(n,)`` for continuous ones.
+        action_dtype: ``np.int64`` or ``np.float32``.
+        num_envs: envs writing in parallel (each gets ``capacity // num_envs`` slots).
+        n_step: transitions span up to this many steps.
+        gamma: discount of the n-step sums.
+        frame_stack: observations stacked on the last axis at sample time (1: none).
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        obs_shape: tuple[int, ...],
+        obs_dtype: np.dtype | type,
+        action_shape: tuple[int, ...],
+        action_dtype: np.dtype | type,
+        num_envs: int = 1,
+        n_step: int = 1,
+        gamma: float = 0.99,
+        frame_stack: int = 1,
+    ) -> None:
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+        if n_step < 1 or frame_stack < 1:
+            raise ValueError("n_step and frame_stack must be at least 1")
+        seg = capacity // num_envs
+        if seg < n_step + 2:
+            raise ValueError(f"capacity {capacity} is too small for {num_envs} envs and n_step {n_step}")
+        self.num_envs, self.segment, self.capacity = num_envs, seg, seg * num_envs
+        self.n_step, self.gamma, self.frame_stack = n_step, gamma, frame_stack
+        self.obs_shape = tuple(obs_shape)
+        self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
+        self.action = np.zeros((self.capacity, *action_shape), dtype=action_dtype)
+        self.reward = np.zeros(self.capacity, dtype=np.float32)
+        self.terminated = np.zeros(self.capacity, dtype=np.bool_)
+        self.truncated = np.zeros(self.capacity, dtype=np.bool_)
+        self.has_action = np.zeros(self.capacity, dtype=np.bool_)
+        # Episode id per slot (-1: empty); a chain t, t+1, ... is usable only within one id.
+        self.episode = np.full(self.capacity, -1, dtype=np.int64)
+        self.cursor = np.full(num_envs, -1, dtype=np.int64)  # slot of each env's current obs
+        self._next_episode = 0
+        self._current_episode = np.full(num_envs, -1, dtype=np.int64)
+        self.steps_added = 0
+
+    # -- memory ---------------------------------------------------------------------------------
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the preallocated arrays."""
+        arrays = (
+            self.obs,
+            self.action,
+            self.reward,
+            self.terminated,
+            self.truncated,
+            self.has_action,
+            self.episode,
+        )
+        return int(sum(a.nbytes for a in arrays))
+
+    # -- writing --------------------------------------------------------------------------------
+    def _slot(self, env: int, offset: int) -> int:
+        return env * self.segment + int(offset) % self.segment
+
+    def _advance(self, env: int) -> int:
+        base = env * self.segment
+        cur = self.cursor[env]
+        nxt = base if cur < 0 else self._slot(env, cur - base + 1)
+        self.cursor[env] = nxt
+        return nxt
+
+    def add(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        next_obs: np.ndarray,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+        valid: np.ndarray | None = None,
+    ) -> None:
+        """Record one step of every env (arrays with a leading ``num_envs`` axis).
+
+        ``next_obs`` is the observation the action led to: for an episode that just ended,
+        its *final* observation (not the reset one). ``valid`` masks out envs whose step was
+        a vector env's autoreset (no transition happened there).
+        """
+        for e in range(self.num_envs):
+            if valid is not None and not valid[e]:
+                continue
+            if self._current_episode[e] < 0:  # a new episode starts with obs
+                self._current_episode[e] = self._next_episode
+                self._next_episode += 1
+                t = self._advance(e)
+                self._write_obs(t, obs[e], e)
+            t = int(self.cursor[e])
+            self.action[t] = action[e]
+            self.reward[t] = reward[e]
+            self.terminated[t] = terminated[e]
+            self.truncated[t] = truncated[e]
+            self.has_action[t] = True
+            self._write_obs(self._advance(e), next_obs[e], e)
+            if terminated[e] or truncated[e]:
+                self._current_episode[e] = -1
+            self.steps_added += 1
+
+    def _write_obs(self, t: int, obs: np.ndarray, env: int) -> None:
+        self.obs[t] = obs
+        self.has_action[t] = False
+        self.terminated[t] = self.truncated[t] = False
+        self.episode[t] = self._current_episode[env]
+
+    def __len__(self) -> int:
+        """Usable transitions (slots with an action whose next frame is still held)."""
+        return int(np.count_nonzero(self._valid_starts()))
+
+    def _valid_starts(self) -> np.ndarray:
+        nxt = np.arange(self.capacity)
+        nxt = (nxt // self.segment) * self.segment + (nxt % self.segment + 1) % self.segment
+        return self.has_action & (self.episode[nxt] == self.episode) & (self.episode >= 0)
+
+    # -- sampling -------------------------------------------------------------------------------
+    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+        """``batch_size`` n-step transitions drawn uniformly from the usable ones."""
+        valid = np.flatnonzero(self._valid_starts())
+        if len(valid) == 0:
+            raise ValueError("replay is empty: add transitions before sampling")
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+        start = valid[rng.integers(len(valid), size=batch_size)]
+        return self._gather(start)
+
+    def _gather(self, start: np.ndarray) -> Batch:
+        seg = self.segment
+        base = (start // seg) * seg
+        off = start - base
+        reward = np.zeros(len(start), dtype=np.float64)
+        discount = np.ones(len(start), dtype=np.float64)
+        alive = np.ones(len(start), dtype=np.bool_)  # still inside the window and episode
+        last = start.copy()  # slot of the observation to bootstrap from
+        for k in range(self.n_step):
+            t = base + (off + k) % seg
+            usable = alive & self.has_action[t] & (self.episode[t] == self.episode[start])
+            nxt = base + (off + k + 1) % seg
+            usable &= self.episode[nxt] == self.episode[start]
+            reward += np.where(usable, discount * self.reward[t], 0.0)
+            discount = np.where(usable, discount * self.gamma, discount)
+            last = np.where(usable, nxt, last)
+            ended = usable & (self.terminated[t] | self.truncated[t])
+            discount = np.where(usable & self.terminated[t], 0.0, discount)
+            alive = usable & ~ended
+        return Batch(
+            obs=self._stacked(start),
+            action=self.action[start],
+            reward=reward.astype(np.float32),
+            discount=discount.astype(np.float32),
+            next_obs=self._stacked(last),
+        )
+
+    def _stacked(self, slots: np.ndarray) -> np.ndarray:
+        if self.frame_stack == 1:
+            return self.obs[slots]
+        seg = self.segment
+        base = (slots // seg) * seg
+        frames = []
+        current = slots.copy()
+        for _ in range(self.frame_stack):
+            frames.append(self.obs[current])
+            prev = base + (current - base - 1) % seg
+            # Stay on the episode's first frame rather than reach into another episode.
+            same = (self.episode[prev] == self.episode[slots]) & (prev != slots)
+            current = np.where(same, prev, current)
+        return np.concatenate(frames[::-1], axis=-1)

@@ -1,0 +1,372 @@
+"""``reach train``: the training loop of the deep agents, with evaluation, checkpoints,
+resume, metrics.jsonl and a rerun recording.
+
+Run directory (DESIGN.md)::
+
+    RUN_DIR/config.json        resolved configuration, every field
+    RUN_DIR/metrics.jsonl      one JSON object per line, always with "step"
+    RUN_DIR/checkpoints/       latest.pt and step_N.pt, written atomically
+    RUN_DIR/samples/           observation frames logged during training (PNG)
+    RUN_DIR/train.rrd          rerun recording of the scalars and sample frames, rebuilt
+                               from metrics.jsonl and samples/ at each checkpoint
+
+Resume (``--resume``) restores the step count, networks, optimisers, exploration schedule
+and RNG state from ``checkpoints/latest.pt`` and drops metrics lines past it, so no step is
+logged twice. The replay memory is not checkpointed (a 100k-frame buffer is 1.2 GB); after
+a resume it refills for ``learning_starts`` steps before updates continue.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from reach.agents.ddpg import DDPG, DDPGConfig
+from reach.agents.dqn import DQN, DQNConfig
+from reach.agents.encoders import pick_device, set_threads
+from reach.agents.replay import ReplayBuffer
+from reach.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
+from reach.io import atomic_write_json, atomic_write_text
+from reach.sim import get_task, make_env
+from reach.sim.vector import make_vector_env
+from reach.vision.domains import check_domain
+
+AGENT_KEYS = ("task", "agent", "domain", "obs_mode", "image_size", "seed", "steps")
+EVAL_SEED_BASE = 1_000_000
+"""Evaluation episodes use seeds from here on: held out from training resets."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Train a DQN (discrete actions) or DDPG (continuous) agent on a task and domain."""
+
+    out: Path
+    """Run directory (created; an existing run needs --resume)."""
+    task: str = "reach-3dof"
+    """Registered task."""
+    agent: Literal["dqn", "ddpg"] = "dqn"
+    """dqn (discrete action set) or ddpg (continuous actions)."""
+    domain: str = "sim"
+    """Training domain (name, appearance file or readings:WORLD)."""
+    steps: int = 100_000
+    """Env steps in total (summed over parallel envs)."""
+    seed: int = 0
+    """Seed of networks, exploration and env resets."""
+    obs_mode: Literal["pixels", "state"] = "pixels"
+    """pixels or state observations."""
+    image_size: int = 64
+    """Observation size for pixels."""
+    num_envs: int = 1
+    """Parallel envs; more than one runs them in worker processes so rendering overlaps learning."""
+    eval_every: int = 10_000
+    """Env steps between greedy evaluations on held-out seeds."""
+    eval_episodes: int = 20
+    """Episodes per evaluation."""
+    checkpoint_every: int = 10_000
+    """Env steps between checkpoints (latest.pt and step_N.pt)."""
+    keep_checkpoints: int = 3
+    """Periodic checkpoints kept (latest.pt is always kept)."""
+    sample_frames: int = 8
+    """Observation frames saved to samples/ (and train.rrd) over the run."""
+    resume: bool = False
+    """Continue the run in --out from checkpoints/latest.pt."""
+    device: str = "auto"
+    """auto (CUDA when present), cpu or cuda."""
+    progress: bool = True
+    """Show a progress bar."""
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    """DQN hyperparameters."""
+    ddpg: DDPGConfig = field(default_factory=DDPGConfig)
+    """DDPG hyperparameters."""
+
+    def validate(self) -> None:
+        """Refuse bad values before anything is created, naming the field."""
+        get_task(self.task)
+        check_domain(self.domain)
+        if self.agent not in ("dqn", "ddpg"):
+            raise ValueError(f"unknown agent {self.agent!r}; valid: ddpg, dqn")
+        for name in ("steps", "num_envs", "eval_every", "eval_episodes", "checkpoint_every", "image_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
+        if self.keep_checkpoints < 0 or self.sample_frames < 0:
+            raise ValueError("keep_checkpoints and sample_frames must be >= 0")
+        pick_device(self.device)
+        (self.dqn if self.agent == "dqn" else self.ddpg).validate()
+
+    @property
+    def agent_config(self) -> DQNConfig | DDPGConfig:
+        """The chosen agent's hyperparameters."""
+        return self.dqn if self.agent == "dqn" else self.ddpg
+
+    @property
+    def action_mode(self) -> str:
+        """discrete for DQN, continuous for DDPG."""
+        return "discrete" if self.agent == "dqn" else "continuous"
+
+    def to_json(self) -> dict[str, Any]:
+        """Every field, JSON-able."""
+        return json.loads(json.dumps(dataclasses.asdict(self), default=str))
+
+
+def _env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    return {
+        "obs_mode": cfg.obs_mode,
+        "action_mode": cfg.action_mode,
+        "domain": cfg.domain,
+        "image_size": cfg.image_size,
+    }
+
+
+def make_agent(cfg: TrainConfig, obs_space: gym.spaces.Space, action_space: gym.spaces.Space) -> DQN | DDPG:
+    """The configured agent for these spaces."""
+    device = pick_device(cfg.device)
+    cls = DQN if cfg.agent == "dqn" else DDPG
+    return cls(obs_space, action_space, cfg.agent_config, cfg.steps, device, cfg.seed)
+
+
+def evaluate(
+    agent: DQN | DDPG, task: str, env_kwargs: dict[str, Any], episodes: int, seed_base: int
+) -> dict[str, float]:
+    """Greedy episodes on seeds ``seed_base + i``: success rate, return, final distance, steps."""
+    env = make_env(task, **env_kwargs)
+    successes, returns, distances, lengths = [], [], [], []
+    for i in range(episodes):
+        obs, info = env.reset(seed=seed_base + i)
+        total, steps, done = 0.0, 0, False
+        while not done:
+            action = agent.act(obs[None], eval_mode=True)[0]
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += reward
+            steps += 1
+            done = terminated or truncated
+        successes.append(bool(info["success"]))
+        returns.append(total)
+        distances.append(float(info["distance"]))
+        lengths.append(steps)
+    env.close()
+    return {
+        "success_rate": float(np.mean(successes)),
+        "return_mean": float(np.mean(returns)),
+        "final_distance_mean": float(np.mean(distances)),
+        "steps_mean": float(np.mean(lengths)),
+    }
+
+
+class RunDir:
+    """The files of one run directory."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.config = root / "config.json"
+        self.metrics = root / "metrics.jsonl"
+        self.checkpoints = root / "checkpoints"
+        self.samples = root / "samples"
+        self.recording = root / "train.rrd"
+
+    @property
+    def latest(self) -> Path:
+        """The newest checkpoint."""
+        return self.checkpoints / "latest.pt"
+
+    def log(self, record: dict[str, Any]) -> None:
+        """Append one metrics line (flushed: a kill loses at most the line being written)."""
+        with self.metrics.open("a", encoding="utf-8") as handle:
+            handle.write(json.dumps(record) + "\n")
+            handle.flush()
+
+    def truncate_metrics(self, step: int) -> None:
+        """Keep only whole lines with ``step <= step`` (drops what followed the checkpoint)."""
+        if not self.metrics.exists():
+            return
+        kept = []
+        for line in self.metrics.read_text(encoding="utf-8").splitlines():
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut by a kill
+            if record.get("step", -1) <= step:
+                kept.append(line)
+        atomic_write_text(self.metrics, "".join(f"{line}\n" for line in kept))
+
+    def read_metrics(self) -> list[dict[str, Any]]:
+        """Every metrics record."""
+        if not self.metrics.exists():
+            return []
+        out = []
+        for line in self.metrics.read_text(encoding="utf-8").splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+        return out
+
+
+def write_recording(run: RunDir) -> None:
+    """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline."""
+    import rerun as rr
+
+    from reach.recording import recording
+
+    with recording(run.recording, "reach-train") as rec:
+        for record in run.read_metrics():
+            rec.set_time("step", sequence=int(record["step"]))
+            for key, value in record.items():
+                if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
+                    rec.log(key, rr.Scalars(float(value)))
+        for png in sorted(run.samples.glob("step_*.png")):
+            rec.set_time("step", sequence=int(png.stem.split("_")[1]))
+            rec.log("samples/observation", rr.EncodedImage(contents=png.read_bytes(), media_type="image/png"))
+
+
+def _save(run: RunDir, cfg: TrainConfig, agent: DQN | DDPG, step: int, episodes: int, keep: int) -> None:
+    payload = {"config": cfg.to_json(), "agent_state": agent.state_dict(), "step": step, "episodes": episodes}
+    path = save_checkpoint(run.checkpoints / f"step_{step}.pt", payload)
+    save_checkpoint(run.latest, payload)
+    periodic = sorted(run.checkpoints.glob("step_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    for old in periodic[: max(0, len(periodic) - keep)]:
+        if old != path or keep == 0:
+            old.unlink(missing_ok=True)
+    write_recording(run)
+
+
+def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
+    """Create or reopen the run directory; refuse to overwrite a run without --resume."""
+    run = RunDir(cfg.out)
+    if cfg.out.exists() and not cfg.out.is_dir():
+        raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
+    if cfg.resume:
+        if not run.latest.exists():
+            raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
+        state = load_checkpoint(run.latest)
+        check_compatible(state["config"], cfg.to_json(), AGENT_KEYS, run.latest)
+        return run, state
+    if run.config.exists() or run.metrics.exists() or run.checkpoints.exists():
+        raise FileExistsError(
+            f"out: {cfg.out} already holds a run; pass --resume to continue it or choose another --out"
+        )
+    return run, None
+
+
+def train(cfg: TrainConfig) -> dict[str, Any]:
+    """Run the training loop; returns the last evaluation."""
+    cfg.validate()
+    run, state = prepare_run(cfg)
+    run.checkpoints.mkdir(parents=True, exist_ok=True)
+    run.samples.mkdir(exist_ok=True)
+    atomic_write_json(run.config, cfg.to_json())
+    threads = set_threads(cfg.num_envs if cfg.num_envs > 1 else 0)
+    kwargs = _env_kwargs(cfg)
+    mode = "async" if cfg.num_envs > 1 else "sync"
+    envs = make_vector_env(cfg.task, cfg.num_envs, mode, **kwargs)
+    agent = make_agent(cfg, envs.single_observation_space, envs.single_action_space)
+    step, episodes = 0, 0
+    if state is not None:
+        agent.load_state_dict(state["agent_state"])
+        step, episodes = int(state["step"]), int(state["episodes"])
+        run.truncate_metrics(step)
+    acfg = cfg.agent_config
+    space = envs.single_observation_space
+    replay = ReplayBuffer(
+        acfg.buffer_size,
+        space.shape,
+        space.dtype,
+        envs.single_action_space.shape,
+        envs.single_action_space.dtype,
+        num_envs=cfg.num_envs,
+        n_step=acfg.n_step,
+        gamma=acfg.gamma,
+    )
+    print(
+        f"reach train: {cfg.agent} on {cfg.task}/{cfg.domain}, {cfg.steps} steps, {cfg.num_envs} env(s), "
+        f"device {agent.device}, {threads} torch thread(s); replay {replay.capacity} frames = "
+        f"{replay.nbytes / 2**20:.1f} MiB" + (f"; resuming at step {step}" if state else "")
+    )
+    # Resets are seeded from (seed, step): a resumed run starts its envs deterministically.
+    obs, _ = envs.reset(seed=cfg.seed * 1_000_003 + step)
+    rng = np.random.default_rng(cfg.seed)
+    autoreset = np.zeros(cfg.num_envs, dtype=np.bool_)
+    ep_return = np.zeros(cfg.num_envs)
+    recent_success: deque[bool] = deque(maxlen=100)
+    resume_step = step
+    sample_every = max(1, cfg.steps // max(1, cfg.sample_frames)) if cfg.sample_frames else 0
+    last: dict[str, Any] = {}
+    next_eval = (step // cfg.eval_every + 1) * cfg.eval_every
+    next_ckpt = (step // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+    next_update = step + acfg.train_freq
+    bar = tqdm(
+        total=cfg.steps, initial=step, desc="train", unit="step", disable=not cfg.progress, smoothing=0.05
+    )
+    start_time, start_step = time.perf_counter(), step
+    try:
+        while step < cfg.steps:
+            agent.step = step
+            actions = agent.act(obs)
+            next_obs, reward, terminated, truncated, info = envs.step(actions)
+            valid = ~autoreset
+            replay.add(obs, actions, reward, next_obs, terminated, truncated, valid=valid)
+            ep_return += np.where(valid, reward, 0.0)
+            done = valid & (terminated | truncated)
+            for e in np.flatnonzero(done):
+                episodes += 1
+                recent_success.append(bool(info["success"][e]))
+                run.log(
+                    {
+                        "step": step,
+                        "train/episode_return": float(ep_return[e]),
+                        "train/success": bool(info["success"][e]),
+                        "train/final_distance": float(info["distance"][e]),
+                    }
+                )
+                ep_return[e] = 0.0
+            if (
+                sample_every
+                and (step // sample_every) != ((step + cfg.num_envs) // sample_every)
+                and obs.ndim == 4
+            ):
+                ok, png = cv2.imencode(".png", cv2.cvtColor(obs[0], cv2.COLOR_RGB2BGR))
+                if ok:
+                    (run.samples / f"step_{step}.png").write_bytes(png.tobytes())
+            autoreset = terminated | truncated
+            obs = next_obs
+            step += cfg.num_envs
+            bar.update(cfg.num_envs)
+            warm = step - resume_step >= acfg.learning_starts if state else step >= acfg.learning_starts
+            if warm and step >= next_update and len(replay) >= acfg.batch_size:
+                grad_steps = getattr(acfg, "gradient_steps", 1)
+                while next_update <= step:
+                    for _ in range(grad_steps):
+                        metrics = agent.update(replay.sample(acfg.batch_size, rng))
+                    next_update += acfg.train_freq
+                if agent.updates == grad_steps or agent.updates % 100 == 0:
+                    run.log({"step": step, **{f"loss/{k}": v for k, v in metrics.items()}})
+            elif step >= next_update:
+                next_update = step + acfg.train_freq
+            if step >= next_eval or step >= cfg.steps:
+                agent.step = step
+                last = evaluate(agent, cfg.task, kwargs, cfg.eval_episodes, EVAL_SEED_BASE)
+                sps = (step - start_step) / max(1e-9, time.perf_counter() - start_time)
+                run.log({"step": step, **{f"eval/{k}": v for k, v in last.items()}, "train/steps_per_s": sps})
+                next_eval += cfg.eval_every
+            if step >= next_ckpt or step >= cfg.steps:
+                _save(run, cfg, agent, step, episodes, cfg.keep_checkpoints)
+                next_ckpt += cfg.checkpoint_every
+            if cfg.progress and step % (50 * cfg.num_envs) == 0:
+                sr = float(np.mean(recent_success)) if recent_success else 0.0
+                bar.set_postfix(
+                    episodes=episodes, success_100=f"{sr:.0%}", eval=f"{last.get('success_rate', 0):.0%}"
+                )
+    finally:
+        bar.close()
+        envs.close()
+    print(f"done: {step} steps, {episodes} episodes; last eval {json.dumps(last)}")
+    return last

@@ -1,0 +1,136 @@
+"""Replay: frames stored once, n-step arithmetic, episode boundaries (termination versus
+truncation), ring overwrite, frame stacking."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reach.agents.replay import ReplayBuffer
+
+
+def _buf(capacity: int = 64, n_step: int = 3, num_envs: int = 1, frame_stack: int = 1) -> ReplayBuffer:
+    return ReplayBuffer(capacity, (1,), np.float32, (), np.int64, num_envs, n_step, 0.5, frame_stack)
+
+
+def _episode(buf: ReplayBuffer, first: float, rewards: list[float], end: str) -> None:
+    """Obs values first, first+1, ...; the step leading to obs first+len ends as `end`."""
+    for i, r in enumerate(rewards):
+        last = i == len(rewards) - 1
+        buf.add(
+            np.array([[first + i]]),
+            np.array([i]),
+            np.array([r]),
+            np.array([[first + i + 1]]),
+            np.array([last and end == "terminated"]),
+            np.array([last and end == "truncated"]),
+        )
+
+
+def _by_first_obs(buf: ReplayBuffer) -> dict[float, tuple[float, float, float]]:
+    valid = np.flatnonzero(buf._valid_starts())
+    b = buf._gather(valid)
+    return {
+        float(o[0]): (float(r), float(d), float(n[0]))
+        for o, r, d, n in zip(b.obs, b.reward, b.discount, b.next_obs, strict=True)
+    }
+
+
+def test_n_step_hand_computed_inside_an_episode() -> None:
+    buf = _buf()
+    _episode(buf, 0.0, [1.0, 2.0, 4.0, 8.0, 16.0], "truncated")
+    out = _by_first_obs(buf)
+    # from obs 0: 1 + 0.5*2 + 0.25*4 = 3, bootstrap gamma^3 from obs 3
+    assert out[0.0] == (3.0, 0.125, 3.0)
+    assert out[1.0] == (2 + 0.5 * 4 + 0.25 * 8, 0.125, 4.0)
+
+
+def test_termination_stops_bootstrap_and_truncation_keeps_it() -> None:
+    term, trunc = _buf(), _buf()
+    _episode(term, 0.0, [1.0, 1.0], "terminated")
+    _episode(trunc, 0.0, [1.0, 1.0], "truncated")
+    # from obs 0, the window ends with the episode after 2 steps at the final obs 2
+    assert _by_first_obs(term)[0.0] == (1.5, 0.0, 2.0)
+    assert _by_first_obs(trunc)[0.0] == (1.5, 0.25, 2.0)
+    assert _by_first_obs(term)[1.0] == (1.0, 0.0, 2.0)
+    assert _by_first_obs(trunc)[1.0] == (1.0, 0.5, 2.0)
+
+
+def test_windows_never_cross_into_the_next_episode() -> None:
+    buf = _buf()
+    _episode(buf, 0.0, [1.0, 1.0], "truncated")  # obs 0, 1, final 2
+    _episode(buf, 10.0, [5.0, 5.0, 5.0], "terminated")  # obs 10, 11, 12, final 13
+    out = _by_first_obs(buf)
+    assert set(out) == {0.0, 1.0, 10.0, 11.0, 12.0}, "a final observation starts no transition"
+    assert out[1.0] == (1.0, 0.5, 2.0)
+    assert out[10.0] == (5 + 2.5 + 1.25, 0.0, 13.0)
+
+
+def test_every_frame_is_stored_once_plus_one_per_episode() -> None:
+    buf = _buf(capacity=100, n_step=1)
+    _episode(buf, 0.0, [0.0] * 10, "truncated")
+    _episode(buf, 20.0, [0.0] * 5, "terminated")
+    assert buf.steps_added == 15
+    assert np.count_nonzero(buf.episode >= 0) == 15 + 2
+    assert len(buf) == 15
+
+
+def test_ring_overwrite_drops_broken_chains() -> None:
+    buf = _buf(capacity=8, n_step=2)
+    _episode(buf, 0.0, [1.0] * 20, "truncated")
+    out = _by_first_obs(buf)
+    # 8 slots hold obs 13..20; the oldest slot's successor is intact, but obs 20 has no action
+    assert set(out) == {13.0, 14.0, 15.0, 16.0, 17.0, 18.0, 19.0}
+    assert out[18.0] == (1.5, 0.25, 20.0)
+    assert out[19.0] == (1.0, 0.5, 20.0)
+
+
+def test_parallel_envs_keep_their_own_sequences() -> None:
+    buf = ReplayBuffer(40, (1,), np.float32, (), np.int64, num_envs=2, n_step=2, gamma=0.5)
+    for i in range(4):
+        buf.add(
+            np.array([[i], [100 + i]]),
+            np.array([0, 1]),
+            np.array([1.0, 2.0]),
+            np.array([[i + 1], [101 + i]]),
+            np.array([False, i == 1]),
+            np.array([False, False]),
+        )
+        if i == 1:  # env 1 reset: its next obs starts a new episode at 200
+            pass
+    out = _by_first_obs(buf)
+    assert out[0.0] == (1.5, 0.25, 2.0)
+    assert out[100.0] == (3.0, 0.0, 102.0)  # env 1 terminated after 2 steps
+
+
+def test_sampling_and_memory() -> None:
+    buf = ReplayBuffer(1000, (64, 64, 3), np.uint8, (), np.int64, n_step=3)
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="empty"):
+        buf.sample(4, rng)
+    for i in range(50):
+        frame = np.full((1, 64, 64, 3), i, np.uint8)
+        buf.add(frame, np.array([i % 9]), np.array([0.1]), frame + 1, np.array([False]), np.array([i == 49]))
+    batch = buf.sample(32, rng)
+    assert batch.obs.shape == (32, 64, 64, 3) and batch.obs.dtype == np.uint8
+    assert np.all(batch.next_obs[:, 0, 0, 0].astype(int) - batch.obs[:, 0, 0, 0] <= 3)
+    # one uint8 frame per slot: about half of two copies
+    assert buf.nbytes < 1000 * 64 * 64 * 3 * 1.01
+
+
+def test_frame_stack_stays_inside_the_episode() -> None:
+    buf = _buf(frame_stack=3, n_step=1)
+    _episode(buf, 0.0, [0.0] * 3, "terminated")
+    _episode(buf, 10.0, [0.0] * 3, "terminated")
+    valid = np.flatnonzero(buf._valid_starts())
+    b = buf._gather(valid)
+    stacks = {tuple(o) for o in b.obs}
+    assert (10.0, 10.0, 10.0) in stacks and (10.0, 10.0, 11.0) in stacks and (10.0, 11.0, 12.0) in stacks
+    assert not any(2.0 in s or 3.0 in s for s in stacks if 10.0 in s)
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(ValueError, match="too small"):
+        ReplayBuffer(4, (1,), np.float32, (), np.int64, n_step=3)
+    with pytest.raises(ValueError, match="num_envs"):
+        ReplayBuffer(40, (1,), np.float32, (), np.int64, num_envs=0)

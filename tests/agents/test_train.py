@@ -1,0 +1,226 @@
+"""Tier 3: tiny end-to-end training runs, checkpoints, resume, bad hyperparameters."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from reach.agents.ddpg import DDPG, DDPGConfig
+from reach.agents.dqn import DQN, DQNConfig
+from reach.checkpoint import CheckpointError, load_checkpoint
+from reach.cli import main
+from reach.train import TrainConfig, make_agent, train
+
+TINY_DQN = DQNConfig(learning_starts=50, buffer_size=600, batch_size=16, target_update_interval=50)
+TINY_DDPG = DDPGConfig(learning_starts=50, buffer_size=600, batch_size=16, feature_dim=16, hidden=32)
+
+
+def _cfg(tmp_path: Path, agent: str = "dqn", **kw: object) -> TrainConfig:
+    base = {
+        "out": tmp_path / "run",
+        "agent": agent,
+        "steps": 160,
+        "image_size": 40,
+        "eval_every": 80,
+        "eval_episodes": 2,
+        "checkpoint_every": 80,
+        "progress": False,
+        "dqn": TINY_DQN,
+        "ddpg": TINY_DDPG,
+    }
+    return TrainConfig(**{**base, **kw})
+
+
+@pytest.mark.parametrize("agent", ["dqn", "ddpg"])
+def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str) -> None:
+    cfg = _cfg(tmp_path, agent)
+    last = train(cfg)
+    run = cfg.out
+    assert set(last) == {"success_rate", "return_mean", "final_distance_mean", "steps_mean"}
+    config = json.loads((run / "config.json").read_text())
+    assert config["agent"] == agent and config[agent]["batch_size"] == 16
+    records = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    assert records and all("step" in r for r in records)
+    assert any("eval/success_rate" in r for r in records)
+    assert any(k.startswith("loss/") for r in records for k in r)
+    assert {p.name for p in (run / "checkpoints").iterdir()} == {"latest.pt", "step_80.pt", "step_160.pt"}
+    assert (run / "train.rrd").stat().st_size > 0
+    assert list((run / "samples").glob("step_*.png"))
+
+
+def test_state_observations_train_too(tmp_path: Path) -> None:
+    train(_cfg(tmp_path, obs_mode="state", steps=120))
+
+
+@pytest.mark.parametrize("agent", ["dqn", "ddpg"])
+def test_checkpoint_round_trip_gives_identical_actions(tmp_path: Path, agent: str) -> None:
+    cfg = _cfg(tmp_path, agent)
+    train(cfg)
+    state = load_checkpoint(cfg.out / "checkpoints" / "latest.pt")
+    env = gym.make("reach/Reach3DoF-v0", image_size=40, action_mode=cfg.action_mode)
+    fresh = make_agent(cfg, env.observation_space, env.action_space)
+    obs = np.stack([env.reset(seed=s)[0] for s in range(5)])
+    before = fresh.act(obs, eval_mode=True)
+    fresh.load_state_dict(state["agent_state"])
+    again = make_agent(cfg, env.observation_space, env.action_space)
+    again.load_state_dict(state["agent_state"])
+    np.testing.assert_array_equal(fresh.act(obs, eval_mode=True), again.act(obs, eval_mode=True))
+    assert fresh.step == state["step"] == 160
+    # exploration RNG restored too: the same noisy actions
+    np.testing.assert_array_equal(fresh.act(obs), again.act(obs))
+    assert before.shape == (5,) or before.shape == (5, 3)
+
+
+def test_resume_after_kill_continues_the_step_count(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = [
+        sys.executable,
+        "-m",
+        "reach.cli",
+        "train",
+        "--out",
+        str(out),
+        "--steps",
+        "4000",
+        "--image-size",
+        "40",
+        "--eval-every",
+        "100000",
+        "--checkpoint-every",
+        "100",
+        "--no-progress",
+        "--dqn.learning-starts",
+        "50",
+        "--dqn.buffer-size",
+        "500",
+        "--dqn.batch-size",
+        "8",
+    ]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ})
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out / "checkpoints" / "step_200.pt").exists():
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    saved = load_checkpoint(out / "checkpoints" / "latest.pt")["step"]
+    assert saved >= 200
+    # more metrics than the checkpoint may have been written before the kill
+    cfg = TrainConfig(
+        out=out,
+        steps=saved + 100,
+        image_size=40,
+        eval_every=100000,
+        checkpoint_every=100,
+        progress=False,
+        resume=True,
+        dqn=DQNConfig(learning_starts=50, buffer_size=500, batch_size=8),
+    )
+    with pytest.raises(CheckpointError, match="steps"):
+        train(cfg)  # the configuration must match: --steps differs
+    cfg = TrainConfig(
+        out=out,
+        steps=4000,
+        image_size=40,
+        eval_every=100000,
+        checkpoint_every=100,
+        progress=False,
+        resume=True,
+        dqn=DQNConfig(learning_starts=50, buffer_size=500, batch_size=8),
+    )
+    # stop soon after resuming: patch steps by killing again is slow; check the restored state instead
+    from reach.train import prepare_run
+
+    run, state = prepare_run(cfg)
+    assert state is not None and state["step"] == saved
+    run.truncate_metrics(saved)
+    steps = [json.loads(line)["step"] for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert max(steps) <= saved
+
+
+def test_resume_runs_to_the_end_without_duplicate_steps(tmp_path: Path) -> None:
+    cfg = _cfg(tmp_path, steps=160, checkpoint_every=80)
+    train(cfg)
+    metrics = cfg.out / "metrics.jsonl"
+    # simulate a run killed after step 80: keep that checkpoint as latest, and stray lines past it
+    ck = cfg.out / "checkpoints"
+    (ck / "latest.pt").write_bytes((ck / "step_80.pt").read_bytes())
+    before = [json.loads(line) for line in metrics.read_text().splitlines()]
+    train(_cfg(tmp_path, steps=160, checkpoint_every=80, resume=True))
+    after = [json.loads(line) for line in metrics.read_text().splitlines()]
+    evals = [r["step"] for r in after if "eval/success_rate" in r]
+    assert evals == [80, 160], "one evaluation per eval step, none duplicated"
+    assert load_checkpoint(ck / "latest.pt")["step"] == 160
+    assert len([r for r in before if r["step"] <= 80]) == len([r for r in after if r["step"] <= 80])
+
+
+def test_existing_run_is_not_overwritten(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    cfg = _cfg(tmp_path, steps=80)
+    train(cfg)
+    stamp = (cfg.out / "metrics.jsonl").read_bytes()
+    with pytest.raises(FileExistsError, match="--resume"):
+        train(cfg)
+    assert (cfg.out / "metrics.jsonl").read_bytes() == stamp
+
+
+def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
+    cfg = _cfg(tmp_path, steps=80)
+    train(cfg)
+    latest = cfg.out / "checkpoints" / "latest.pt"
+    with pytest.raises(CheckpointError, match="agent: checkpoint 'dqn', now 'ddpg'"):
+        train(_cfg(tmp_path, "ddpg", steps=80, resume=True))
+    latest.write_bytes(latest.read_bytes()[:1000])
+    with pytest.raises(CheckpointError, match="corrupt"):
+        train(_cfg(tmp_path, steps=80, resume=True))
+    evil = tmp_path / "evil.pt"
+    torch.save({"format": 1, "x": object()}, evil)
+    with pytest.raises(CheckpointError, match="corrupt or not a reach checkpoint"):
+        load_checkpoint(evil)
+    with pytest.raises(CheckpointError, match="nothing to resume"):
+        train(_cfg(tmp_path / "other", steps=80, resume=True))
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--dqn.learning-rate", "-0.1"], "dqn.learning_rate"),
+        (["--dqn.batch-size", "64", "--dqn.buffer-size", "32"], "larger than dqn.buffer_size"),
+        (["--agent", "ddpg", "--ddpg.tau", "0"], "ddpg.tau"),
+        (["--steps", "0"], "steps"),
+        (["--task", "reach-9dof"], "valid: dmc-reacher-easy"),
+        (["--domain", "mars"], "unknown domain"),
+    ],
+)
+def test_bad_hyperparameters_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture, args: list[str], match: str
+) -> None:
+    assert main(["train", "--out", str(tmp_path / "r"), *args]) == 2
+    assert match in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_unknown_agent_is_refused_by_the_cli(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--out", str(tmp_path / "r"), "--agent", "ppo"])
+    assert exc.value.code != 0
+
+
+def test_agents_work_on_a_plain_gymnasium_env() -> None:
+    env = gym.make("CartPole-v1")
+    agent = DQN(env.observation_space, env.action_space, TINY_DQN, 100, torch.device("cpu"), 0)
+    obs, _ = env.reset(seed=0)
+    assert agent.act(obs[None]).shape == (1,)
+    cont = gym.make("Pendulum-v1")
+    ddpg = DDPG(cont.observation_space, cont.action_space, TINY_DDPG, 100, torch.device("cpu"), 0)
+    obs, _ = cont.reset(seed=0)
+    a = ddpg.act(obs[None], eval_mode=True)
+    assert a.shape == (1, 1) and cont.action_space.contains(a[0])
