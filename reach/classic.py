@@ -4,7 +4,7 @@
 - ``cartpole`` (CartPole-v1) and ``mountaincar`` (MountainCar-v0) with ``reinforce``
 
 Writes to ``--out``: ``summary.json`` (configuration, training curve statistics, greedy
-evaluation), ``learning_curve.png`` and, with ``--record``, ``greedy.rrd``.
+evaluation), ``learning_curve.png`` and, with ``--record``, ``eval.rrd``.
 """
 
 from __future__ import annotations
@@ -35,13 +35,14 @@ AGENTS: dict[str, tuple[str, ...]] = {
     "cartpole": ("reinforce",),
     "mountaincar": ("reinforce",),
 }
-DEFAULT_EPISODES = {"maze": 3000, "cartpole": 1000, "mountaincar": 200}
+DEFAULT_EPISODES = {"maze": 3000, "cartpole": 1000, "mountaincar": 300}
 DEFAULT_EVAL = {"maze": 20, "cartpole": 100, "mountaincar": 20}
 # The report's discounts (CartPole 0.99, MountainCar 0.995); learning rates 0.005, not
-# the report's 0.02: at 0.01 and above both policies collapsed after learning (measured).
+# the report's 0.02: at 0.01 and above both policies collapsed after learning (measured);
+# MountainCar's rate also decays to 5% over training, without which 2 of 3 seeds fell back.
 REINFORCE_PRESETS = {
     "cartpole": ReinforceConfig(learning_rate=0.005, gamma=0.99),
-    "mountaincar": ReinforceConfig(learning_rate=0.005, gamma=0.995),
+    "mountaincar": ReinforceConfig(learning_rate=0.005, gamma=0.995, lr_final_fraction=0.05),
 }
 MOUNTAINCAR_STEP_CAP = 200_000
 """MountainCar runs without its 200-step limit (the report uses ``env.unwrapped``); a
@@ -50,7 +51,7 @@ training episode is still cut at this many steps so a stuck policy cannot hang a
 
 @dataclass(frozen=True)
 class ClassicConfig:
-    """Train a seed-report baseline, then evaluate its greedy policy."""
+    """Train a seed-report baseline, then evaluate it (maze: greedy; REINFORCE: see --eval-policy)."""
 
     problem: tyro.conf.Positional[Problem]
     """maze, cartpole or mountaincar."""
@@ -58,7 +59,7 @@ class ClassicConfig:
     """maze: q, sarsa, sarsa-lambda or all (the three on the same seed, compared); cartpole,
     mountaincar: reinforce. Default: q for the maze."""
     episodes: int | None = None
-    """Training episodes (default: maze 3000, cartpole 1000, mountaincar 200)."""
+    """Training episodes (default: maze 3000, cartpole 1000, mountaincar 300)."""
     seed: int = 0
     """Seed of the agent, the env and the evaluation."""
     out: Path | None = None
@@ -68,7 +69,10 @@ class ClassicConfig:
     eval_episodes: int | None = None
     """Greedy evaluation episodes (default: maze 20, cartpole 100, mountaincar 20)."""
     record: bool = False
-    """Also write greedy.rrd, a rerun recording of the evaluation episodes."""
+    """Also write eval.rrd, a rerun recording of the evaluation episodes."""
+    eval_policy: Literal["sample", "greedy"] = "sample"
+    """REINFORCE evaluation: sample the learned stochastic policy (what REINFORCE optimises),
+    or take its most likely action. The maze is always evaluated greedily."""
     learning_rate: float | None = None
     """Override the learning rate (maze 0.01; REINFORCE 0.005)."""
     gamma: float | None = None
@@ -224,7 +228,8 @@ def train_reinforce(
     cap = _episode_cap(problem)
     returns: list[float] = []
     bar = tqdm(range(episodes), desc=f"train {problem}", unit="ep", disable=not progress)
-    for _ in bar:
+    for episode in bar:
+        agent.set_progress(episode / episodes)
         obs, _ = env.reset()
         observations, actions, rewards = [], [], []
         for _ in range(cap):
@@ -242,12 +247,16 @@ def train_reinforce(
     return returns
 
 
+EVAL_STEP_CAP = 10_000
+"""Evaluation episodes stop here (MountainCar has no time limit in this setting)."""
+
+
 def eval_reinforce(
-    problem: str, agent: Reinforce, episodes: int, seed: int, rec: Any | None = None
+    problem: str, agent: Reinforce, episodes: int, seed: int, rec: Any | None = None, greedy: bool = False
 ) -> dict[str, Any]:
-    """Greedy (argmax) episodes on fresh seeds."""
+    """Evaluation episodes on fresh seeds, sampling the policy (or argmax when ``greedy``)."""
     env = _make_gym(problem, render=rec is not None)
-    cap = _episode_cap(problem)
+    cap = min(_episode_cap(problem), EVAL_STEP_CAP)
     returns, reached = [], []
     for i in range(episodes):
         obs, _ = env.reset(seed=seed + 10_000 + i)
@@ -255,7 +264,7 @@ def eval_reinforce(
         for t in range(cap):
             if rec is not None and t % 2 == 0:
                 _log_frame(rec, i, t, env.render(), total)
-            obs, r, terminated, truncated, _ = env.step(agent.act(obs, eval_mode=True))
+            obs, r, terminated, truncated, _ = env.step(agent.act(obs, eval_mode=greedy))
             total += r
             if terminated or truncated:
                 break
@@ -264,6 +273,7 @@ def eval_reinforce(
     env.close()
     return {
         "episodes": episodes,
+        "policy": "greedy" if greedy else "sample",
         "return_mean": float(np.mean(returns)),
         "return_std": float(np.std(returns)),
         "return_min": float(np.min(returns)),
@@ -333,7 +343,7 @@ def compare_maze(cfg: ClassicConfig, progress: bool = True) -> dict[str, Any]:
 
 
 def run(cfg: ClassicConfig, progress: bool = True) -> dict[str, Any]:
-    """Train, evaluate greedily, write summary.json, learning_curve.png (and greedy.rrd)."""
+    """Train, evaluate, write summary.json, learning_curve.png (and eval.rrd)."""
     cfg = cfg.resolved()
     if cfg.agent == "all":
         return compare_maze(cfg, progress)
@@ -341,7 +351,7 @@ def run(cfg: ClassicConfig, progress: bool = True) -> dict[str, Any]:
     if cfg.out.exists() and not cfg.out.is_dir():
         raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
     start = time.perf_counter()
-    rec_path = cfg.out / "greedy.rrd"
+    rec_path = cfg.out / "eval.rrd"
     if cfg.problem == "maze":
         agent_cfg = _tabular_config(cfg)
         env = MazeEnv(cfg.layout, render_mode="rgb_array" if cfg.record else None)
@@ -360,7 +370,8 @@ def run(cfg: ClassicConfig, progress: bool = True) -> dict[str, Any]:
         agent = Reinforce(space.shape[0], probe.action_space.n, agent_cfg, cfg.seed, space.low, space.high)
         probe.close()
         returns = train_reinforce(cfg.problem, agent, cfg.episodes, cfg.seed, progress)
-        evaluate = lambda rec: eval_reinforce(cfg.problem, agent, cfg.eval_episodes, cfg.seed, rec)  # noqa: E731
+        greedy = cfg.eval_policy == "greedy"
+        evaluate = lambda rec: eval_reinforce(cfg.problem, agent, cfg.eval_episodes, cfg.seed, rec, greedy)  # noqa: E731
         extra = {"step_cap": _episode_cap(cfg.problem)}
     train_s = time.perf_counter() - start
     if cfg.record:
@@ -407,7 +418,7 @@ def _print_summary(summary: dict[str, Any], cfg: ClassicConfig) -> None:
     else:
         key = "goal_rate" if cfg.problem == "mountaincar" else "failure_rate"
         print(
-            f"  greedy eval: {ev['episodes']} episodes, "
+            f"  eval ({ev['policy']} policy): {ev['episodes']} episodes, "
             f"return {ev['return_mean']:.1f} +- {ev['return_std']:.1f}, {key} {ev[key]:.0%}"
         )
-    print(f"  wrote {cfg.out}/summary.json, learning_curve.png" + (", greedy.rrd" if cfg.record else ""))
+    print(f"  wrote {cfg.out}/summary.json, learning_curve.png" + (", eval.rrd" if cfg.record else ""))

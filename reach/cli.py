@@ -7,9 +7,10 @@ from dataclasses import dataclass
 from typing import Annotated, Union
 
 import tyro
-from tyro.conf import OmitSubcommandPrefixes, Suppress, subcommand
+from tyro.conf import OmitSubcommandPrefixes, subcommand
 
 from reach.bench.env import BenchEnvConfig
+from reach.bench.train import BenchTrainConfig
 from reach.classic import ClassicConfig
 from reach.demo import DemoConfig
 from reach.train import TrainConfig
@@ -23,8 +24,7 @@ class Bench:
     which: OmitSubcommandPrefixes[
         Union[  # noqa: UP007  (tyro reads the subcommands from this Union)
             Annotated[BenchEnvConfig, subcommand("env", description=BenchEnvConfig.__doc__)],
-            # keeps `env` a subcommand while it is the only benchmark (tyro's own trick)
-            Annotated[None, Suppress],
+            Annotated[BenchTrainConfig, subcommand("train", description=BenchTrainConfig.__doc__)],
         ]
     ]
 
@@ -42,7 +42,11 @@ def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the chosen command; errors print one line and exit 2."""
     cmd = tyro.cli(OmitSubcommandPrefixes[Command], args=argv, prog="reach")
     try:
-        if isinstance(cmd, Bench):
+        if isinstance(cmd, Bench) and isinstance(cmd.which, BenchTrainConfig):
+            from reach.bench.train import run as run_bench_train
+
+            run_bench_train(cmd.which)
+        elif isinstance(cmd, Bench):
             from reach.bench.env import run as run_env
 
             run_env(cmd.which)

@@ -127,6 +127,13 @@ def _env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     }
 
 
+def replay_action_dtype(space: gym.spaces.Space) -> np.dtype:
+    """One byte per discrete action when it fits (frames dominate, but it all adds up)."""
+    if isinstance(space, gym.spaces.Discrete) and space.n <= 256:
+        return np.dtype(np.uint8)
+    return np.dtype(space.dtype)
+
+
 def make_agent(cfg: TrainConfig, obs_space: gym.spaces.Space, action_space: gym.spaces.Space) -> DQN | DDPG:
     """The configured agent for these spaces."""
     device = pick_device(cfg.device)
@@ -306,7 +313,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     bar = tqdm(
         total=cfg.steps, initial=step, desc="train", unit="step", disable=not cfg.progress, smoothing=0.05
     )
-    start_time, start_step = time.perf_counter(), step
+    start_time, start_step, paused, sps = time.perf_counter(), step, 0.0, 0.0
     try:
         while step < cfg.steps:
             agent.step = step
@@ -341,7 +348,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             step += cfg.num_envs
             bar.update(cfg.num_envs)
             warm = step - resume_step >= acfg.learning_starts if state else step >= acfg.learning_starts
-            if warm and step >= next_update and len(replay) >= acfg.batch_size:
+            if warm and step >= next_update and replay.can_sample(acfg.batch_size):
                 grad_steps = getattr(acfg, "gradient_steps", 1)
                 while next_update <= step:
                     for _ in range(grad_steps):
@@ -352,14 +359,19 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             elif step >= next_update:
                 next_update = step + acfg.train_freq
             if step >= next_eval or step >= cfg.steps:
+                # Training speed so far, excluding evaluation and checkpoint time.
+                sps = (step - start_step) / max(1e-9, time.perf_counter() - start_time - paused)
+                pause_start = time.perf_counter()
                 agent.step = step
                 last = evaluate(agent, cfg.task, kwargs, cfg.eval_episodes, EVAL_SEED_BASE)
-                sps = (step - start_step) / max(1e-9, time.perf_counter() - start_time)
                 run.log({"step": step, **{f"eval/{k}": v for k, v in last.items()}, "train/steps_per_s": sps})
                 next_eval += cfg.eval_every
+                paused += time.perf_counter() - pause_start
             if step >= next_ckpt or step >= cfg.steps:
+                pause_start = time.perf_counter()
                 _save(run, cfg, agent, step, episodes, cfg.keep_checkpoints)
                 next_ckpt += cfg.checkpoint_every
+                paused += time.perf_counter() - pause_start
             if cfg.progress and step % (50 * cfg.num_envs) == 0:
                 sr = float(np.mean(recent_success)) if recent_success else 0.0
                 bar.set_postfix(
@@ -369,4 +381,4 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         bar.close()
         envs.close()
     print(f"done: {step} steps, {episodes} episodes; last eval {json.dumps(last)}")
-    return last
+    return {**last, "train_steps_per_s": sps, "replay_bytes": replay.nbytes}

@@ -52,6 +52,8 @@ class DDPGConfig:
     """Units of the actor and critic MLPs."""
     shift_pad: int = 4
     """Random-shift augmentation pad (pixels); 0 turns it off."""
+    channels: tuple[int, int, int] = (16, 32, 32)
+    """Widths of the three conv layers (images only)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
@@ -156,7 +158,7 @@ class DDPG:
         self.high = np.asarray(action_space.high, dtype=np.float32)
         torch.manual_seed(seed)
         self.images = is_image_space(obs_space)
-        self.encoder = make_encoder(obs_space).to(device)
+        self.encoder = make_encoder(obs_space, cfg.channels).to(device)
         d = self.encoder.out_dim
         self.actor = Actor(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic = Critic(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)

@@ -54,6 +54,8 @@ class DQNConfig:
     """Dueling head: value plus mean-centred advantages."""
     hidden: int = 256
     """Units of the head's hidden layer."""
+    channels: tuple[int, int, int] = (16, 32, 32)
+    """Widths of the three conv layers (images only)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
@@ -90,9 +92,16 @@ class DQNConfig:
 class QNetwork(nn.Module):
     """Encoder plus a (dueling) head over the discrete actions."""
 
-    def __init__(self, obs_space: gym.spaces.Space, n_actions: int, hidden: int, dueling: bool) -> None:
+    def __init__(
+        self,
+        obs_space: gym.spaces.Space,
+        n_actions: int,
+        hidden: int,
+        dueling: bool,
+        channels: tuple[int, int, int],
+    ) -> None:
         super().__init__()
-        self.encoder = make_encoder(obs_space)
+        self.encoder = make_encoder(obs_space, channels)
         d = self.encoder.out_dim
         self.dueling = dueling
         self.advantage = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
@@ -134,7 +143,7 @@ class DQN:
         self.cfg, self.device, self.total_steps = cfg, device, max(1, total_steps)
         self.n_actions = int(action_space.n)
         torch.manual_seed(seed)
-        self.q = QNetwork(obs_space, self.n_actions, cfg.hidden, cfg.dueling).to(device)
+        self.q = QNetwork(obs_space, self.n_actions, cfg.hidden, cfg.dueling, cfg.channels).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng(seed)

@@ -2,9 +2,11 @@
 
 The convolutional encoder is chosen for CPU speed: an 8x8 stride-4 first layer (the
 Nature DQN stem) shrinks a 64x64 image to 15x15 at once, so the later layers touch 18x
-fewer positions than after a 5x5 stride-2 stem; measured on 2 cores (DESIGN.md) that is
-about 140 updates/s at batch 32 against 18/s. Output sizes are inferred from the
-observation space with a dummy forward pass, never hard-coded.
+fewer positions than after a 5x5 stride-2 stem (DESIGN.md: about 140 updates/s at batch 32
+against 18/s on 2 cores). The default widths are half of Nature's (16, 32, 32 channels
+instead of 32, 64, 64): a quarter of the multiply-adds, ample for the few shapes and
+colours of a reaching scene. Output sizes are inferred from the observation space with a
+dummy forward pass, never hard-coded.
 """
 
 from __future__ import annotations
@@ -43,15 +45,20 @@ def is_image_space(space: gym.spaces.Space) -> bool:
 class ConvEncoder(nn.Module):
     """uint8 ``(B, H, W, C)`` images to features: /255 here, nowhere earlier."""
 
-    def __init__(self, obs_shape: tuple[int, int, int]) -> None:
+    def __init__(
+        self, obs_shape: tuple[int, int, int], channels: tuple[int, int, int] = (16, 32, 32)
+    ) -> None:
         super().__init__()
         h, w, c = obs_shape
+        if len(channels) != 3 or min(channels) < 1:
+            raise ValueError(f"channels: three positive widths, got {channels}")
+        c1, c2, c3 = channels
         self.net = nn.Sequential(
-            nn.Conv2d(c, 32, 8, stride=4),
+            nn.Conv2d(c, c1, 8, stride=4),
             nn.ReLU(),
-            nn.Conv2d(32, 64, 4, stride=2),
+            nn.Conv2d(c1, c2, 4, stride=2),
             nn.ReLU(),
-            nn.Conv2d(64, 64, 3, stride=1),
+            nn.Conv2d(c2, c3, 3, stride=1),
             nn.ReLU(),
             nn.Flatten(),
         )
@@ -81,10 +88,10 @@ class MLPEncoder(nn.Module):
         return self.net(obs.float())
 
 
-def make_encoder(space: gym.spaces.Space) -> nn.Module:
+def make_encoder(space: gym.spaces.Space, channels: tuple[int, int, int] = (16, 32, 32)) -> nn.Module:
     """A conv encoder for uint8 images, an MLP for flat vectors; anything else is refused."""
     if is_image_space(space):
-        return ConvEncoder(tuple(space.shape))
+        return ConvEncoder(tuple(space.shape), channels)
     if isinstance(space, gym.spaces.Box) and len(space.shape) == 1:
         return MLPEncoder(space.shape[0])
     raise ValueError(f"observation space {space} is neither uint8 (H, W, C) images nor a flat vector")

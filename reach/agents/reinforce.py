@@ -19,6 +19,9 @@ class ReinforceConfig:
     """Discount of the returns."""
     hidden: int = 32
     """Units in each of the two hidden layers (tanh)."""
+    lr_final_fraction: float = 1.0
+    """The learning rate decays linearly to this fraction of itself over the training
+    episodes (1.0: constant, as in the report)."""
 
     def validate(self) -> None:
         """Refuse out-of-range values, naming the field."""
@@ -28,6 +31,8 @@ class ReinforceConfig:
             raise ValueError(f"gamma: in [0, 1], got {self.gamma}")
         if self.hidden < 1:
             raise ValueError(f"hidden: at least 1, got {self.hidden}")
+        if not 0 <= self.lr_final_fraction <= 1:
+            raise ValueError(f"lr_final_fraction: in [0, 1], got {self.lr_final_fraction}")
 
 
 def normalized_returns(rewards: list[float] | np.ndarray, gamma: float) -> np.ndarray:
@@ -100,6 +105,12 @@ class Reinforce:
             return int(logits.argmax())
         probs = torch.softmax(logits, dim=-1)
         return int(torch.multinomial(probs, 1, generator=self.generator))
+
+    def set_progress(self, fraction: float) -> None:
+        """Tell the agent how far through training it is (0..1), for the learning-rate decay."""
+        scale = 1.0 + (self.cfg.lr_final_fraction - 1.0) * min(1.0, max(0.0, fraction))
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.cfg.learning_rate * scale
 
     def update(self, observations: np.ndarray, actions: np.ndarray, rewards: np.ndarray) -> dict[str, float]:
         """One policy-gradient step on a whole episode."""

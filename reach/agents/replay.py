@@ -37,6 +37,9 @@ class Batch:
     """``(B, *obs_shape)``: the observation to bootstrap from."""
 
 
+OBS_ONLY, STEP, TERMINATED, TRUNCATED = 0, 1, 2, 3
+
+
 class ReplayBuffer:
     """Preallocated n-step replay.
 
@@ -77,11 +80,12 @@ class ReplayBuffer:
         self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
         self.action = np.zeros((self.capacity, *action_shape), dtype=action_dtype)
         self.reward = np.zeros(self.capacity, dtype=np.float32)
-        self.terminated = np.zeros(self.capacity, dtype=np.bool_)
-        self.truncated = np.zeros(self.capacity, dtype=np.bool_)
-        self.has_action = np.zeros(self.capacity, dtype=np.bool_)
+        # What left each slot: OBS_ONLY (a final or the newest frame), STEP (the episode went
+        # on), TERMINATED or TRUNCATED. One byte instead of three flags.
+        self.kind = np.zeros(self.capacity, dtype=np.uint8)
         # Episode id per slot (-1: empty); a chain t, t+1, ... is usable only within one id.
-        self.episode = np.full(self.capacity, -1, dtype=np.int64)
+        self.episode = np.full(self.capacity, -1, dtype=np.int32)
+        self.written = np.zeros(num_envs, dtype=np.int64)  # slots ever written per env (capped)
         self.cursor = np.full(num_envs, -1, dtype=np.int64)  # slot of each env's current obs
         self._next_episode = 0
         self._current_episode = np.full(num_envs, -1, dtype=np.int64)
@@ -91,15 +95,7 @@ class ReplayBuffer:
     @property
     def nbytes(self) -> int:
         """Bytes held by the preallocated arrays."""
-        arrays = (
-            self.obs,
-            self.action,
-            self.reward,
-            self.terminated,
-            self.truncated,
-            self.has_action,
-            self.episode,
-        )
+        arrays = (self.obs, self.action, self.reward, self.kind, self.episode)
         return int(sum(a.nbytes for a in arrays))
 
     # -- writing --------------------------------------------------------------------------------
@@ -111,6 +107,7 @@ class ReplayBuffer:
         cur = self.cursor[env]
         nxt = base if cur < 0 else self._slot(env, cur - base + 1)
         self.cursor[env] = nxt
+        self.written[env] = min(self.segment, self.written[env] + 1)
         return nxt
 
     def add(
@@ -140,9 +137,7 @@ class ReplayBuffer:
             t = int(self.cursor[e])
             self.action[t] = action[e]
             self.reward[t] = reward[e]
-            self.terminated[t] = terminated[e]
-            self.truncated[t] = truncated[e]
-            self.has_action[t] = True
+            self.kind[t] = TERMINATED if terminated[e] else TRUNCATED if truncated[e] else STEP
             self._write_obs(self._advance(e), next_obs[e], e)
             if terminated[e] or truncated[e]:
                 self._current_episode[e] = -1
@@ -150,28 +145,53 @@ class ReplayBuffer:
 
     def _write_obs(self, t: int, obs: np.ndarray, env: int) -> None:
         self.obs[t] = obs
-        self.has_action[t] = False
-        self.terminated[t] = self.truncated[t] = False
+        self.kind[t] = OBS_ONLY
         self.episode[t] = self._current_episode[env]
 
     def __len__(self) -> int:
-        """Usable transitions (slots with an action whose next frame is still held)."""
+        """Usable transitions (slots with an action whose next frame is still held); O(capacity)."""
         return int(np.count_nonzero(self._valid_starts()))
 
+    def _is_valid(self, t: np.ndarray) -> np.ndarray:
+        nxt = (t // self.segment) * self.segment + (t % self.segment + 1) % self.segment
+        return (self.kind[t] != OBS_ONLY) & (self.episode[nxt] == self.episode[t]) & (self.episode[t] >= 0)
+
     def _valid_starts(self) -> np.ndarray:
-        nxt = np.arange(self.capacity)
-        nxt = (nxt // self.segment) * self.segment + (nxt % self.segment + 1) % self.segment
-        return self.has_action & (self.episode[nxt] == self.episode) & (self.episode >= 0)
+        return self._is_valid(np.arange(self.capacity))
+
+    def can_sample(self, batch_size: int) -> bool:
+        """Whether at least ``batch_size`` transitions have been added (O(1))."""
+        return self.steps_added >= batch_size
 
     # -- sampling -------------------------------------------------------------------------------
     def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
-        """``batch_size`` n-step transitions drawn uniformly from the usable ones."""
-        valid = np.flatnonzero(self._valid_starts())
-        if len(valid) == 0:
-            raise ValueError("replay is empty: add transitions before sampling")
+        """``batch_size`` n-step transitions drawn uniformly from the usable ones.
+
+        Candidates are drawn from the written slots and the few unusable ones (final
+        observations, each env's newest frame) redrawn: O(batch), not O(capacity).
+        """
         if batch_size < 1:
             raise ValueError(f"batch_size must be at least 1, got {batch_size}")
-        start = valid[rng.integers(len(valid), size=batch_size)]
+        total = int(self.written.sum())
+        if self.steps_added == 0 or total == 0:
+            raise ValueError("replay is empty: add transitions before sampling")
+        start = np.empty(batch_size, dtype=np.int64)
+        todo = np.arange(batch_size)
+        cum = np.cumsum(self.written)
+        for _ in range(64):
+            k = rng.integers(total, size=len(todo))
+            env = np.searchsorted(cum, k, side="right")
+            offset = k - (cum[env] - self.written[env])
+            cand = env * self.segment + offset
+            ok = self._is_valid(cand)
+            start[todo[ok]] = cand[ok]
+            todo = todo[~ok]
+            if len(todo) == 0:
+                return self._gather(start)
+        valid = np.flatnonzero(self._valid_starts())  # pathological: almost nothing usable
+        if len(valid) == 0:
+            raise ValueError("replay holds no usable transition yet")
+        start[todo] = valid[rng.integers(len(valid), size=len(todo))]
         return self._gather(start)
 
     def _gather(self, start: np.ndarray) -> Batch:
@@ -184,15 +204,15 @@ class ReplayBuffer:
         last = start.copy()  # slot of the observation to bootstrap from
         for k in range(self.n_step):
             t = base + (off + k) % seg
-            usable = alive & self.has_action[t] & (self.episode[t] == self.episode[start])
+            kind = self.kind[t]
+            usable = alive & (kind != OBS_ONLY) & (self.episode[t] == self.episode[start])
             nxt = base + (off + k + 1) % seg
             usable &= self.episode[nxt] == self.episode[start]
             reward += np.where(usable, discount * self.reward[t], 0.0)
             discount = np.where(usable, discount * self.gamma, discount)
             last = np.where(usable, nxt, last)
-            ended = usable & (self.terminated[t] | self.truncated[t])
-            discount = np.where(usable & self.terminated[t], 0.0, discount)
-            alive = usable & ~ended
+            discount = np.where(usable & (kind == TERMINATED), 0.0, discount)
+            alive = usable & (kind == STEP)
         return Batch(
             obs=self._stacked(start),
             action=self.action[start],

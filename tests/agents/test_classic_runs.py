@@ -58,7 +58,7 @@ def test_classic_cli_compares_agents_and_records(tmp_path: Path) -> None:
         summary = json.loads((out / agent / "summary.json").read_text())
         assert summary["eval"]["heaven_rate"] == 1.0
         assert (out / agent / "learning_curve.png").stat().st_size > 1000
-        assert (out / agent / "greedy.rrd").stat().st_size > 1000
+        assert (out / agent / "eval.rrd").stat().st_size > 1000
 
 
 def test_classic_refuses_bad_combinations(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

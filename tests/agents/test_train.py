@@ -46,7 +46,9 @@ def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str) -> None:
     cfg = _cfg(tmp_path, agent)
     last = train(cfg)
     run = cfg.out
-    assert set(last) == {"success_rate", "return_mean", "final_distance_mean", "steps_mean"}
+    assert {"success_rate", "return_mean", "final_distance_mean", "steps_mean", "train_steps_per_s"} <= set(
+        last
+    )
     config = json.loads((run / "config.json").read_text())
     assert config["agent"] == agent and config[agent]["batch_size"] == 16
     records = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
