@@ -310,6 +310,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     next_eval = (step // cfg.eval_every + 1) * cfg.eval_every
     next_ckpt = (step // cfg.checkpoint_every + 1) * cfg.checkpoint_every
     next_update = step + acfg.train_freq
+    grad_steps = getattr(acfg, "gradient_steps", 1)
+    overlap = hasattr(envs, "step_async") and cfg.num_envs > 1
     bar = tqdm(
         total=cfg.steps, initial=step, desc="train", unit="step", disable=not cfg.progress, smoothing=0.05
     )
@@ -318,7 +320,22 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         while step < cfg.steps:
             agent.step = step
             actions = agent.act(obs)
-            next_obs, reward, terminated, truncated, info = envs.step(actions)
+            if overlap:  # workers render this step while the learner updates below
+                envs.step_async(actions)
+            warm = step - resume_step >= acfg.learning_starts if state else step >= acfg.learning_starts
+            if warm and step >= next_update and replay.can_sample(acfg.batch_size):
+                while next_update <= step:
+                    for _ in range(grad_steps):
+                        metrics = agent.update(replay.sample(acfg.batch_size, rng))
+                    next_update += acfg.train_freq
+                if agent.updates == grad_steps or agent.updates % 100 == 0:
+                    run.log({"step": step, **{f"loss/{k}": v for k, v in metrics.items()}})
+            elif step >= next_update:
+                next_update = step + acfg.train_freq
+            if overlap:
+                next_obs, reward, terminated, truncated, info = envs.step_wait()
+            else:
+                next_obs, reward, terminated, truncated, info = envs.step(actions)
             valid = ~autoreset
             replay.add(obs, actions, reward, next_obs, terminated, truncated, valid=valid)
             ep_return += np.where(valid, reward, 0.0)
@@ -347,17 +364,6 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             obs = next_obs
             step += cfg.num_envs
             bar.update(cfg.num_envs)
-            warm = step - resume_step >= acfg.learning_starts if state else step >= acfg.learning_starts
-            if warm and step >= next_update and replay.can_sample(acfg.batch_size):
-                grad_steps = getattr(acfg, "gradient_steps", 1)
-                while next_update <= step:
-                    for _ in range(grad_steps):
-                        metrics = agent.update(replay.sample(acfg.batch_size, rng))
-                    next_update += acfg.train_freq
-                if agent.updates == grad_steps or agent.updates % 100 == 0:
-                    run.log({"step": step, **{f"loss/{k}": v for k, v in metrics.items()}})
-            elif step >= next_update:
-                next_update = step + acfg.train_freq
             if step >= next_eval or step >= cfg.steps:
                 # Training speed so far, excluding evaluation and checkpoint time.
                 sps = (step - start_step) / max(1e-9, time.perf_counter() - start_time - paused)

@@ -38,6 +38,9 @@ class BenchTrainConfig:
     """Replay capacity of both (memory is reported for this capacity)."""
     seed: int = 0
     """Seed of both."""
+    num_envs: int = 1
+    """Our envs (more than one: worker processes render while the learner updates; the
+    update ratio, train_freq env steps per update, stays the same)."""
     json_out: Path | None = None
     """Also write the figures to this JSON file."""
 
@@ -121,7 +124,8 @@ def run(cfg: BenchTrainConfig) -> dict[str, object]:
     print(f"\nreach bench train | {m['cores']} cores, {m['cpu']}, {m['date']}")
     print(
         f"  DQN on {cfg.task} {cfg.image_size}x{cfg.image_size}, batch {cfg.batch_size}, "
-        f"train_freq {cfg.train_freq}, buffer {cfg.buffer_size}, {cfg.steps} steps"
+        f"train_freq {cfg.train_freq}, buffer {cfg.buffer_size}, {cfg.steps} steps; "
+        f"ours with {cfg.num_envs} env(s)"
     )
     for name in ("reach", "sb3"):
         r = result[name]

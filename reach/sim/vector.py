@@ -233,19 +233,27 @@ class BatchedAsyncVectorEnv(VectorEnv):
         infos = self._gather()
         return self._obs.copy(), _concat_info(infos, [s.stop - s.start for s in self._slices])
 
-    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Step every env (an env whose episode ended last step is reset instead)."""
+    def step_async(self, actions: Any) -> None:
+        """Send the actions; the workers step while the caller does other work."""
         actions = np.asarray(actions)
         if len(actions) != self.num_envs:
             raise ValueError(f"actions: {self.num_envs} actions needed, got {len(actions)}")
         for pipe, part in zip(self._pipes, self._slices, strict=True):
             pipe.send(("step", actions[part]))
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Collect the results of :meth:`step_async`."""
         results = self._gather()
         rewards = np.concatenate([r[0] for r in results])
         terms = np.concatenate([r[1] for r in results])
         truncs = np.concatenate([r[2] for r in results])
         info = _concat_info([r[3] for r in results], [s.stop - s.start for s in self._slices])
         return self._obs.copy(), rewards, terms, truncs, info
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Step every env (an env whose episode ended last step is reset instead)."""
+        self.step_async(actions)
+        return self.step_wait()
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the workers and free the shared observation buffer."""

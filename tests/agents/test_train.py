@@ -226,3 +226,12 @@ def test_agents_work_on_a_plain_gymnasium_env() -> None:
     obs, _ = cont.reset(seed=0)
     a = ddpg.act(obs[None], eval_mode=True)
     assert a.shape == (1, 1) and cont.action_space.contains(a[0])
+
+
+def test_parallel_envs_render_while_the_learner_updates(tmp_path: Path) -> None:
+    cfg = _cfg(tmp_path, num_envs=2, steps=200, eval_every=200, checkpoint_every=200)
+    last = train(cfg)
+    records = [json.loads(line) for line in (cfg.out / "metrics.jsonl").read_text().splitlines()]
+    assert any(k.startswith("loss/") for r in records for k in r)
+    assert last["train_steps_per_s"] > 0
+    assert load_checkpoint(cfg.out / "checkpoints" / "latest.pt")["step"] == 200
