@@ -8,23 +8,20 @@ and shadows and reflections off: ``physics.render`` with its defaults is 20x slo
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from dm_control import suite
 from gymnasium import spaces
 
 from reach.sim import task as T
-from reach.sim.common import bounded_space, check_modes, continuous_actions, overrides, pixel_space
-from reach.sim.registry import get_task
-from reach.vision.domains import RenderTarget, check_domain, make_renderer
+from reach.sim.common import RenderedEnv, bounded_space, continuous_actions, pixel_space
+from reach.vision.domains import RenderTarget, make_renderer
 
 _REACH = 0.25  # the suite arm's links sum to 0.22 m; positions stay inside this bound
 
 
-class DMCReacherEnv(gym.Env):
+class DMCReacherEnv(RenderedEnv):
     """dm_control reacher (2 torque-driven joints) with the ``reach`` env interface.
 
     Args:
@@ -61,29 +58,21 @@ class DMCReacherEnv(gym.Env):
         terminate_on_success: bool | None = None,
         success_bonus: float | None = None,
     ) -> None:
-        spec = get_task(task)
-        if not isinstance(spec.config, T.DMCTaskConfig):
-            raise ValueError(f"task {task!r} is not a dm_control task; use gymnasium.make({spec.gym_id!r})")
-        check_modes(obs_mode, action_mode, image_size)
-        check_domain(domain)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        cfg = dataclasses.replace(
-            spec.config,
-            **overrides(
-                reward=reward,
-                max_steps=max_steps,
-                action_repeat=action_repeat,
-                terminate_on_success=terminate_on_success,
-                success_bonus=success_bonus,
-            ),
+        cfg = self._configure(
+            task,
+            T.DMCTaskConfig,
+            "a dm_control task",
+            obs_mode,
+            action_mode,
+            domain,
+            image_size,
+            render_mode,
+            reward=reward,
+            max_steps=max_steps,
+            action_repeat=action_repeat,
+            terminate_on_success=terminate_on_success,
+            success_bonus=success_bonus,
         )
-        cfg.validate()
-        self.cfg = cfg
-        self.task_name = task
-        self.obs_mode, self.action_mode, self.domain = obs_mode, action_mode, domain
-        self.image_size = int(image_size)
-        self.render_mode = render_mode
         # The time limit is ours (max_steps), so the suite never ends an episode by itself.
         self._env = suite.load(
             "reacher", cfg.suite_task, task_kwargs={"random": 0, "time_limit": float("inf")}
@@ -103,7 +92,6 @@ class DMCReacherEnv(gym.Env):
                 [-1.0] * 4 + [-inf] * 2 + [-_REACH] * 4, [1.0] * 4 + [inf] * 2 + [_REACH] * 4
             )
         self._steps = 0
-        self._frame: np.ndarray | None = None
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -121,16 +109,11 @@ class DMCReacherEnv(gym.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Apply the torque for ``action_repeat`` control steps."""
         if self.action_mode == "discrete":
-            if not self.action_space.contains(np.int64(action) if np.ndim(action) == 0 else action):
-                raise ValueError(f"action {action!r} is outside {self.action_space}")
-            joint, kind = divmod(int(action), 3)
+            joint, kind = divmod(self._check_discrete(action), 3)
             torque = np.zeros(2)
             torque[joint] = (kind - 1) * self.cfg.discrete_torque
         else:
-            torque = np.asarray(action, dtype=np.float64)
-            if torque.shape != (2,) or not np.all(np.isfinite(torque)):
-                raise ValueError("action must be finite with shape (2,)")
-            torque = np.clip(torque, -1.0, 1.0)
+            torque = np.clip(self._check_continuous(action), -1.0, 1.0)
         suite_reward = 0.0
         for _ in range(self.cfg.action_repeat):
             suite_reward += float(self._env.step(torque).reward or 0.0)
@@ -144,21 +127,6 @@ class DMCReacherEnv(gym.Env):
         terminated = bool(self.cfg.terminate_on_success and info["success"])
         truncated = not terminated and self._steps >= self.cfg.max_steps
         return self._observe(), reward, terminated, truncated, info
-
-    def render(self) -> np.ndarray | None:
-        """The camera image (``rgb_array``), or ``None`` without a render mode."""
-        if self.render_mode is None:
-            return None
-        return self._image().copy()
-
-    def close(self) -> None:
-        """Free the renderer's GL context."""
-        self._renderer.close()
-
-    def _image(self) -> np.ndarray:
-        if self._frame is None:
-            self._frame = self._renderer.render()
-        return self._frame
 
     def _observe(self) -> np.ndarray:
         if self.obs_mode == "pixels":

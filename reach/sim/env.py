@@ -2,23 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from reach.sim import task as T
-from reach.sim.common import bounded_space, check_modes, continuous_actions, overrides, pixel_space
+from reach.sim.common import RenderedEnv, bounded_space, continuous_actions, pixel_space
 from reach.sim.model import CAMERA, build_model
 from reach.sim.physics import ArmPhysics
-from reach.sim.registry import get_task
 from reach.sim.render import Renderer
-from reach.vision.domains import RenderTarget, check_domain, make_renderer
+from reach.vision.domains import RenderTarget, make_renderer
 
 
-class ReachEnv(gym.Env):
+class ReachEnv(RenderedEnv):
     """A planar arm reaching a target on a table, seen by a fixed overhead camera.
 
     Args:
@@ -40,8 +37,6 @@ class ReachEnv(gym.Env):
     ``distance``, ``success``, ``joint_angles``, ``fingertip`` and ``target``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
-
     def __init__(
         self,
         task: str = "reach-3dof",
@@ -57,30 +52,22 @@ class ReachEnv(gym.Env):
         success_radius: float | None = None,
         success_bonus: float | None = None,
     ) -> None:
-        spec = get_task(task)
-        if not isinstance(spec.config, T.ArmTaskConfig):
-            raise ValueError(f"task {task!r} is not an arm task; use gymnasium.make({spec.gym_id!r})")
-        check_modes(obs_mode, action_mode, image_size)
-        check_domain(domain)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        cfg = dataclasses.replace(
-            spec.config,
-            **overrides(
-                reward=reward,
-                max_steps=max_steps,
-                joint_step=joint_step,
-                max_joint_change=max_joint_change,
-                success_radius=success_radius,
-                success_bonus=success_bonus,
-            ),
+        cfg = self._configure(
+            task,
+            T.ArmTaskConfig,
+            "an arm task",
+            obs_mode,
+            action_mode,
+            domain,
+            image_size,
+            render_mode,
+            reward=reward,
+            max_steps=max_steps,
+            joint_step=joint_step,
+            max_joint_change=max_joint_change,
+            success_radius=success_radius,
+            success_bonus=success_bonus,
         )
-        cfg.validate()
-        self.cfg = cfg
-        self.task_name = task
-        self.obs_mode, self.action_mode, self.domain = obs_mode, action_mode, domain
-        self.image_size = int(image_size)
-        self.render_mode = render_mode
         self.physics = ArmPhysics(build_model(cfg, self.image_size, self.image_size))
         self._renderer: Renderer = make_renderer(
             domain,
@@ -101,7 +88,6 @@ class ReachEnv(gym.Env):
             r = cfg.reach
             self.observation_space = bounded_space([-1.0] * 2 * n + [-r] * 4, [1.0] * 2 * n + [r] * 4)
         self._steps = 0
-        self._frame: np.ndarray | None = None
 
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(
@@ -124,14 +110,11 @@ class ReachEnv(gym.Env):
         """Apply one joint command; see the class docstring for the action sets."""
         q = self.physics.joint_angles()
         if self.action_mode == "discrete":
-            if not self.action_space.contains(np.int64(action) if np.ndim(action) == 0 else action):
-                raise ValueError(f"action {action!r} is outside {self.action_space}")
-            q = T.apply_discrete(q, int(action), self.cfg.joint_step, self.cfg.joint_limits)
+            q = T.apply_discrete(q, self._check_discrete(action), self.cfg.joint_step, self.cfg.joint_limits)
         else:
-            action = np.asarray(action, dtype=np.float64)
-            if action.shape != self.action_space.shape or not np.all(np.isfinite(action)):
-                raise ValueError(f"action must be finite with shape {self.action_space.shape}")
-            q = T.apply_continuous(q, action, self.cfg.max_joint_change, self.cfg.joint_limits)
+            q = T.apply_continuous(
+                q, self._check_continuous(action), self.cfg.max_joint_change, self.cfg.joint_limits
+            )
         self.physics.set_joint_angles(q)
         self._steps += 1
         self._frame = None
@@ -142,22 +125,7 @@ class ReachEnv(gym.Env):
         truncated = not terminated and self._steps >= self.cfg.max_steps
         return self._observe(), reward, terminated, truncated, self._info(distance, success)
 
-    def render(self) -> np.ndarray | None:
-        """The camera image (``rgb_array``), or ``None`` without a render mode."""
-        if self.render_mode is None:
-            return None
-        return self._image().copy()
-
-    def close(self) -> None:
-        """Free the renderer's GL context."""
-        self._renderer.close()
-
     # -- helpers ------------------------------------------------------------------------------
-    def _image(self) -> np.ndarray:
-        if self._frame is None:
-            self._frame = self._renderer.render()
-        return self._frame
-
     def _observe(self) -> np.ndarray:
         if self.obs_mode == "pixels":
             return self._image()
