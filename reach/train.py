@@ -41,7 +41,7 @@ from reach.sim import get_task, make_env
 from reach.sim.vector import make_vector_env
 from reach.vision.domains import check_domain
 
-AGENT_KEYS = ("task", "agent", "domain", "obs_mode", "image_size", "seed", "steps")
+AGENT_KEYS = ("task", "agent", "domain", "obs_mode", "image_size", "reward", "seed", "steps")
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds from here on: held out from training resets."""
 
@@ -66,6 +66,8 @@ class TrainConfig:
     """pixels or state observations."""
     image_size: int = 64
     """Observation size for pixels."""
+    reward: Literal["dense", "progress", "sparse", "dmc"] | None = None
+    """Reward kind (default: the task's preset; see reach.sim.task)."""
     num_envs: int = 1
     """Parallel envs; more than one runs them in worker processes so rendering overlaps learning."""
     eval_every: int = 10_000
@@ -102,6 +104,7 @@ class TrainConfig:
             raise ValueError("keep_checkpoints and sample_frames must be >= 0")
         pick_device(self.device)
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()
+        make_env(self.task, **_env_kwargs(self)).close()  # env arguments (e.g. reward) checked here
 
     @property
     def agent_config(self) -> DQNConfig | DDPGConfig:
@@ -119,12 +122,15 @@ class TrainConfig:
 
 
 def _env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
-    return {
+    kwargs: dict[str, Any] = {
         "obs_mode": cfg.obs_mode,
         "action_mode": cfg.action_mode,
         "domain": cfg.domain,
         "image_size": cfg.image_size,
     }
+    if cfg.reward is not None:
+        kwargs["reward"] = cfg.reward
+    return kwargs
 
 
 def replay_action_dtype(space: gym.spaces.Space) -> np.dtype:

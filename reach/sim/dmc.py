@@ -114,6 +114,7 @@ class DMCReacherEnv(RenderedEnv):
             torque[joint] = (kind - 1) * self.cfg.discrete_torque
         else:
             torque = np.clip(self._check_continuous(action), -1.0, 1.0)
+        previous = float(self._physics.finger_to_target_dist())
         suite_reward = 0.0
         for _ in range(self.cfg.action_repeat):
             suite_reward += float(self._env.step(torque).reward or 0.0)
@@ -123,7 +124,9 @@ class DMCReacherEnv(RenderedEnv):
         if self.cfg.reward == "dmc":
             reward = suite_reward
         else:
-            reward = T.reward(info["distance"], info["success"], self.cfg.reward, self.cfg.success_bonus)
+            reward = T.reward(
+                info["distance"], info["success"], self.cfg.reward, self.cfg.success_bonus, previous
+            )
         terminated = bool(self.cfg.terminate_on_success and info["success"])
         truncated = not terminated and self._steps >= self.cfg.max_steps
         return self._observe(), reward, terminated, truncated, info

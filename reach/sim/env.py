@@ -109,6 +109,7 @@ class ReachEnv(RenderedEnv):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Apply one joint command; see the class docstring for the action sets."""
         q = self.physics.joint_angles()
+        previous = self.physics.fingertip_to_target()
         if self.action_mode == "discrete":
             q = T.apply_discrete(q, self._check_discrete(action), self.cfg.joint_step, self.cfg.joint_limits)
         else:
@@ -120,7 +121,7 @@ class ReachEnv(RenderedEnv):
         self._frame = None
         distance = self.physics.fingertip_to_target()
         success = T.is_success(distance, self.cfg.success_radius)
-        reward = T.reward(distance, success, self.cfg.reward, self.cfg.success_bonus)
+        reward = T.reward(distance, success, self.cfg.reward, self.cfg.success_bonus, previous)
         terminated = success
         truncated = not terminated and self._steps >= self.cfg.max_steps
         return self._observe(), reward, terminated, truncated, self._info(distance, success)

@@ -11,8 +11,10 @@ from typing import Literal
 
 import numpy as np
 
-RewardKind = Literal["dense", "sparse", "dmc"]
-REWARD_KINDS: tuple[str, ...] = ("dense", "sparse", "dmc")
+RewardKind = Literal["dense", "progress", "sparse", "dmc"]
+REWARD_KINDS: tuple[str, ...] = ("dense", "progress", "sparse", "dmc")
+PROGRESS_SCALE = 10.0
+"""``progress`` reward per metre the fingertip moves towards the target."""
 OBS_MODES: tuple[str, ...] = ("pixels", "state")
 ACTION_MODES: tuple[str, ...] = ("discrete", "continuous")
 
@@ -35,7 +37,8 @@ class ArmTaskConfig:
     """Episode length; ``truncated`` is set at this step."""
     reward: RewardKind = "dense"
     """``dense``: minus the fingertip-target distance each step plus the bonus on success;
-    ``sparse``: the bonus on success, 0 otherwise."""
+    ``progress``: 10 per metre of distance closed this step (potential-based shaping, so the
+    best policy is unchanged) plus the bonus; ``sparse``: the bonus on success, 0 otherwise."""
     success_bonus: float = 10.0
     """Reward added on the step that reaches the target."""
     min_target_distance: float = 0.25
@@ -68,8 +71,8 @@ class ArmTaskConfig:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
         if self.max_steps < 1:
             raise ValueError(f"max_steps: must be at least 1, got {self.max_steps}")
-        if self.reward not in ("dense", "sparse"):
-            raise ValueError(f"reward: one of dense, sparse for the arm, got {self.reward!r}")
+        if self.reward not in ("dense", "progress", "sparse"):
+            raise ValueError(f"reward: one of dense, progress, sparse for the arm, got {self.reward!r}")
 
 
 @dataclass(frozen=True)
@@ -188,13 +191,24 @@ def clip_angles(angles: np.ndarray, limits: tuple[tuple[float, float], ...]) -> 
     return np.clip(angles, low, high)
 
 
-def reward(distance: float, success: bool, kind: RewardKind, bonus: float) -> float:
-    """Reward for one step: ``dense`` is ``-distance (+ bonus)``, ``sparse`` is ``bonus`` or 0."""
+def reward(
+    distance: float, success: bool, kind: RewardKind, bonus: float, previous_distance: float | None = None
+) -> float:
+    """Reward for one step.
+
+    ``dense`` is ``-distance (+ bonus)``; ``progress`` is
+    ``PROGRESS_SCALE * (previous_distance - distance) (+ bonus)``; ``sparse`` is ``bonus`` or 0.
+    """
+    extra = bonus if success else 0.0
     if kind == "dense":
-        return -float(distance) + (bonus if success else 0.0)
+        return -float(distance) + extra
+    if kind == "progress":
+        if previous_distance is None:
+            raise ValueError("reward: progress needs the previous distance")
+        return PROGRESS_SCALE * (float(previous_distance) - float(distance)) + extra
     if kind == "sparse":
-        return bonus if success else 0.0
-    raise ValueError(f"reward: unknown kind {kind!r}; valid: dense, sparse")
+        return extra
+    raise ValueError(f"reward: unknown kind {kind!r}; valid: dense, progress, sparse")
 
 
 def is_success(distance: float, radius: float) -> bool:

@@ -200,6 +200,7 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
         (["--steps", "0"], "steps"),
         (["--task", "reach-9dof"], "valid: dmc-reacher-easy"),
         (["--domain", "mars"], "unknown domain"),
+        (["--reward", "dmc"], "reward: one of dense, progress, sparse"),
     ],
 )
 def test_bad_hyperparameters_are_refused(

@@ -38,8 +38,13 @@ def test_reward_kinds() -> None:
     assert T.reward(0.05, True, "dense", 10.0) == pytest.approx(9.95)
     assert T.reward(0.3, False, "sparse", 10.0) == 0.0
     assert T.reward(0.05, True, "sparse", 10.0) == 10.0
-    with pytest.raises(ValueError, match="dense, sparse"):
+    assert T.reward(0.3, False, "progress", 10.0, previous_distance=0.35) == pytest.approx(0.5)
+    assert T.reward(0.05, True, "progress", 10.0, previous_distance=0.1) == pytest.approx(10.5)
+    assert T.reward(0.4, False, "progress", 10.0, previous_distance=0.3) == pytest.approx(-1.0)
+    with pytest.raises(ValueError, match="dense, progress, sparse"):
         T.reward(0.1, False, "shaped", 1.0)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="previous distance"):
+        T.reward(0.1, False, "progress", 1.0)
 
 
 def test_success_radius_is_inclusive() -> None:
