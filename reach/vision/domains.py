@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from reach.sim.physics import ArmPhysics
-from reach.sim.registry import UnknownNameError, refuse_unknown
+from reach.sim.registry import UnknownNameError
 from reach.sim.render import MujocoRenderer, Renderer, RenderSettings
 from reach.vision.appearance import AppearanceSpec, load_appearance, sample
 from reach.vision.apply import ModelHandles, apply
@@ -201,12 +201,3 @@ def make_renderer(name: str, target: RenderTarget) -> Renderer:
         return DomainRenderer(target, load_appearance(Path(name)))
     return DOMAINS[name](target)
 
-
-__all__ = [
-    "DOMAINS",
-    "RenderTarget",
-    "check_domain",
-    "domain_names",
-    "make_renderer",
-    "refuse_unknown",
-]
