@@ -13,6 +13,7 @@ from reach.bench.env import BenchEnvConfig
 from reach.bench.train import BenchTrainConfig
 from reach.classic import ClassicConfig
 from reach.demo import DemoConfig
+from reach.eval.harness import EvalConfig
 from reach.train import TrainConfig
 from reach.vision.frames import FramesConfig
 
@@ -31,6 +32,7 @@ class Bench:
 
 Command = Union[  # noqa: UP007
     Annotated[TrainConfig, subcommand("train", description=TrainConfig.__doc__)],
+    Annotated[EvalConfig, subcommand("eval", description=EvalConfig.__doc__)],
     Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
     Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
     Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
@@ -58,6 +60,10 @@ def main(argv: list[str] | None = None) -> int:
             from reach.train import train
 
             train(cmd)
+        elif isinstance(cmd, EvalConfig):
+            from reach.eval.harness import evaluate_run
+
+            evaluate_run(cmd)
         elif isinstance(cmd, ClassicConfig):
             from reach.classic import run as run_classic
 

@@ -200,4 +200,3 @@ def make_renderer(name: str, target: RenderTarget) -> Renderer:
         _need_arm(target, name)
         return DomainRenderer(target, load_appearance(Path(name)))
     return DOMAINS[name](target)
-

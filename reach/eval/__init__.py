@@ -1,0 +1,1 @@
+"""Evaluation harness, statistics, reports and recordings."""
