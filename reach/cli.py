@@ -14,6 +14,7 @@ from reach.bench.train import BenchTrainConfig
 from reach.classic import ClassicConfig
 from reach.demo import DemoConfig
 from reach.eval.harness import EvalConfig
+from reach.eval.record import RecordConfig
 from reach.train import TrainConfig
 from reach.vision.frames import FramesConfig
 
@@ -33,6 +34,7 @@ class Bench:
 Command = Union[  # noqa: UP007
     Annotated[TrainConfig, subcommand("train", description=TrainConfig.__doc__)],
     Annotated[EvalConfig, subcommand("eval", description=EvalConfig.__doc__)],
+    Annotated[RecordConfig, subcommand("record", description=RecordConfig.__doc__)],
     Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
     Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
     Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
@@ -64,6 +66,10 @@ def main(argv: list[str] | None = None) -> int:
             from reach.eval.harness import evaluate_run
 
             evaluate_run(cmd)
+        elif isinstance(cmd, RecordConfig):
+            from reach.eval.record import record_run
+
+            record_run(cmd)
         elif isinstance(cmd, ClassicConfig):
             from reach.classic import run as run_classic
 

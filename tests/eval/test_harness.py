@@ -109,3 +109,52 @@ def test_bad_inputs_are_refused_clearly(run_dir: Path, tmp_path: Path, capsys: p
     )
     assert "checkpoint not found" in capsys.readouterr().err
     assert not (tmp_path / "e.json").exists()
+
+
+def _entities(path: Path) -> set[str]:
+    from rerun.chunk import RrdReader
+
+    return {chunk.entity_path for chunk in RrdReader(path).stream()}
+
+
+def test_recording_verifies_and_holds_the_expected_entities(run_dir: Path, tmp_path: Path) -> None:
+    import shutil
+    import subprocess
+
+    from reach.eval.record import RecordConfig, record_run
+
+    out = record_run(
+        RecordConfig(run=run_dir, out=tmp_path / "r.rrd", domain="readings:realistic", episodes=2)
+    )
+    entities = _entities(out)
+    expected = {
+        "/agent/input",
+        "/world/camera",
+        "/metrics/distance",
+        "/metrics/reward",
+        "/metrics/success",
+        "/scene/arm",
+        "/scene/target",
+        "/state/joint_angles/joint1",
+        "/state/action/0",
+        "/episode/seed",
+    }
+    assert expected <= entities, expected - entities
+    rerun = shutil.which("rerun")
+    if rerun is not None:
+        proc = subprocess.run(
+            [rerun, "rrd", "verify", str(out)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env={**__import__("os").environ, "RERUN_ANALYTICS": "false"},
+        )
+        assert proc.returncode == 0, proc.stderr
+    assert out.stat().st_size < 2 * 2**20  # JPEG frames: two 100-step episodes stay small
+
+
+def test_record_refuses_bad_input(run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert main(["record", str(run_dir), "--domain", "mars", "--out", str(tmp_path / "r.rrd")]) == 2
+    assert "unknown domain" in capsys.readouterr().err
+    assert main(["record", str(run_dir), "--out", str(tmp_path / "r.mp4")]) == 2
+    assert not (tmp_path / "r.rrd").exists()
