@@ -15,6 +15,7 @@ from reach.classic import ClassicConfig
 from reach.demo import DemoConfig
 from reach.eval.harness import EvalConfig
 from reach.eval.record import RecordConfig
+from reach.eval.report import ReportConfig
 from reach.train import TrainConfig
 from reach.vision.frames import FramesConfig
 
@@ -35,6 +36,7 @@ Command = Union[  # noqa: UP007
     Annotated[TrainConfig, subcommand("train", description=TrainConfig.__doc__)],
     Annotated[EvalConfig, subcommand("eval", description=EvalConfig.__doc__)],
     Annotated[RecordConfig, subcommand("record", description=RecordConfig.__doc__)],
+    Annotated[ReportConfig, subcommand("report", description=ReportConfig.__doc__)],
     Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
     Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
     Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
@@ -70,6 +72,10 @@ def main(argv: list[str] | None = None) -> int:
             from reach.eval.record import record_run
 
             record_run(cmd)
+        elif isinstance(cmd, ReportConfig):
+            from reach.eval.report import write_report
+
+            write_report(cmd)
         elif isinstance(cmd, ClassicConfig):
             from reach.classic import run as run_classic
 

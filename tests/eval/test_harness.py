@@ -9,29 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reach.agents.dqn import DQNConfig
 from reach.cli import main
 from reach.eval.harness import EvalConfig, episode_seeds, evaluate_run
 from reach.eval.stats import paired_difference, wilson_interval
-from reach.train import TrainConfig, train
-
-
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("eval") / "run"
-    train(
-        TrainConfig(
-            out=out,
-            steps=120,
-            image_size=40,
-            eval_every=120,
-            eval_episodes=1,
-            checkpoint_every=120,
-            progress=False,
-            dqn=DQNConfig(learning_starts=40, buffer_size=400, batch_size=8),
-        )
-    )
-    return out
 
 
 def test_eval_json_follows_the_design_schema(run_dir: Path, tmp_path: Path) -> None:

@@ -1,0 +1,322 @@
+"""``reach report``: report.md, a self-contained report.html and PNG figures from run
+directories and eval JSON files.
+
+Sections: the transfer matrix (rows: training domain and agent; columns: evaluation
+domain; cells: success rate and 95% interval) as a heatmap and a table; learning curves
+from metrics.jsonl; final-distance distributions per domain; a row of example frames per
+evaluation domain; the worst episodes with the command that records them.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tyro
+
+from reach.io import atomic_write_bytes, atomic_write_text
+
+WORST = 3
+
+
+@dataclass(frozen=True)
+class ReportConfig:
+    """Write a report (markdown, self-contained HTML, PNG figures) from runs and eval JSONs."""
+
+    inputs: tyro.conf.Positional[tuple[Path, ...]]
+    """Run directories and/or eval JSON files."""
+    out: Path
+    """Folder for report.md, report.html and the figures."""
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileNotFoundError(f"input not found: {path}") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path} is not valid JSON: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a JSON object")
+    return data
+
+
+def _check_eval(path: Path, data: dict[str, Any]) -> None:
+    missing = {"run", "checkpoint", "seed", "episodes", "domains"} - set(data)
+    if missing:
+        raise ValueError(f"{path} is not an eval JSON: missing {', '.join(sorted(missing))}")
+    for name, entry in data["domains"].items():
+        need = {"success_rate", "ci95", "final_distance_mean", "steps_mean", "per_episode"} - set(entry)
+        if need:
+            raise ValueError(f"{path}: domain {name!r} lacks {', '.join(sorted(need))}")
+
+
+def _run_config(run: Path) -> dict[str, Any] | None:
+    path = run / "config.json"
+    return _read_json(path) if path.is_file() else None
+
+
+def _metrics(run: Path) -> list[dict[str, Any]]:
+    path = run / "metrics.jsonl"
+    out = []
+    if path.is_file():
+        for line in path.read_text(encoding="utf-8").splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return out
+
+
+def collect(inputs: tuple[Path, ...]) -> tuple[list[tuple[Path, dict]], list[tuple[Path, dict]]]:
+    """Split inputs into (run dir, config) and (eval JSON path, data), validating each."""
+    if not inputs:
+        raise ValueError("give at least one run directory or eval JSON")
+    runs, evals = [], []
+    for path in inputs:
+        if path.is_dir():
+            config = _run_config(path)
+            if config is None:
+                raise ValueError(f"{path} is not a run directory (no config.json)")
+            runs.append((path, config))
+        elif path.suffix.lower() == ".json":
+            data = _read_json(path)
+            _check_eval(path, data)
+            evals.append((path, data))
+        else:
+            raise FileNotFoundError(f"input not found or not a run directory / .json file: {path}")
+    for _, data in evals:  # an eval's run contributes its learning curve too
+        run = Path(data["run"])
+        if run.is_dir() and all(run.resolve() != r.resolve() for r, _ in runs):
+            config = _run_config(run)
+            if config is not None:
+                runs.append((run, config))
+    return runs, evals
+
+
+def _row_label(data: dict[str, Any]) -> str:
+    config = _run_config(Path(data["run"])) or {}
+    return f"{config.get('agent', '?')} on {config.get('domain', '?')} (seed {config.get('seed', '?')})"
+
+
+def _png(fig: Any) -> bytes:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _matrix(evals: list[tuple[Path, dict]]) -> tuple[list[str], list[str], np.ndarray, list[list[str]]]:
+    columns: list[str] = []
+    for _, data in evals:
+        columns += [d for d in data["domains"] if d not in columns]
+    rows = [_row_label(data) for _, data in evals]
+    values = np.full((len(rows), len(columns)), np.nan)
+    cells = [["" for _ in columns] for _ in rows]
+    for i, (_, data) in enumerate(evals):
+        for j, col in enumerate(columns):
+            entry = data["domains"].get(col)
+            if entry is not None:
+                lo, hi = entry["ci95"]
+                values[i, j] = entry["success_rate"]
+                cells[i][j] = f"{entry['success_rate']:.0%} [{lo:.0%}, {hi:.0%}]"
+    return rows, columns, values, cells
+
+
+def figures(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]]) -> dict[str, bytes]:
+    """The report's PNG figures by file name."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out: dict[str, bytes] = {}
+    if evals:
+        rows, columns, values, cells = _matrix(evals)
+        fig, ax = plt.subplots(figsize=(1.8 + 1.9 * len(columns), 1.0 + 0.6 * len(rows)))
+        ax.imshow(np.nan_to_num(values, nan=0.0), vmin=0, vmax=1, cmap="viridis", aspect="auto")
+        ax.set_xticks(range(len(columns)), columns, rotation=20, ha="right")
+        ax.set_yticks(range(len(rows)), rows)
+        for i in range(len(rows)):
+            for j in range(len(columns)):
+                ax.text(j, i, cells[i][j] or "-", ha="center", va="center", color="w", fontsize=8)
+        ax.set_title("transfer matrix: greedy success rate [95% CI]")
+        out["transfer_matrix.png"] = _png(fig)
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        labels, data = [], []
+        for _, ev in evals:
+            for name, entry in ev["domains"].items():
+                labels.append(f"{_row_label(ev).split(' (')[0]}\n-> {name}")
+                data.append([r["final_distance"] for r in entry["per_episode"]])
+        ax.boxplot(data)
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7, rotation=20)
+        ax.set_ylabel("final distance (m)")
+        ax.set_title("final distance to the target per evaluation domain")
+        out["final_distance.png"] = _png(fig)
+    if runs:
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        for run, config in runs:
+            points = [(r["step"], r["eval/success_rate"]) for r in _metrics(run) if "eval/success_rate" in r]
+            if points:
+                x, y = zip(*points, strict=True)
+                ax.plot(
+                    x, y, marker="o", label=f"{config.get('agent')} on {config.get('domain')} ({run.name})"
+                )
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("greedy success (held-out seeds)")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_title("learning curves")
+        if ax.lines:
+            ax.legend(fontsize=7)
+        out["learning_curves.png"] = _png(fig)
+    if evals:
+        from reach.vision.frames import FramesConfig, observation_grid
+
+        task = (_run_config(Path(evals[0][1]["run"])) or {}).get("task", "reach-3dof")
+        domains = ",".join(dict.fromkeys(d for _, ev in evals for d in ev["domains"]))
+        seed = int(evals[0][1]["seed"])
+        grid = observation_grid(
+            FramesConfig(out=Path("unused.png"), task=task, domains=domains, episodes=4, seed=seed)
+        )
+        import cv2
+
+        ok, buf = cv2.imencode(".png", cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
+        if ok:
+            out["frames.png"] = buf.tobytes()
+    return out
+
+
+def worst_episodes(evals: list[tuple[Path, dict]]) -> list[dict[str, Any]]:
+    """Per eval and domain, the failed episodes that ended furthest from the target."""
+    out = []
+    for _, ev in evals:
+        for name, entry in ev["domains"].items():
+            failed = sorted(
+                (r for r in entry["per_episode"] if not r["success"]), key=lambda r: -r["final_distance"]
+            )
+            for r in failed[:WORST]:
+                out.append(
+                    {
+                        "run": ev["run"],
+                        "domain": name,
+                        "episode_seed": r["episode_seed"],
+                        "final_distance": r["final_distance"],
+                        "record": f"reach record {ev['run']} --domain {name} "
+                        f"--episode-seeds {r['episode_seed']} --out worst-{r['episode_seed']}.rrd",
+                    }
+                )
+    return out
+
+
+def markdown(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]], figs: dict[str, bytes]) -> str:
+    """report.md."""
+    lines = ["# reach report", ""]
+    if evals:
+        rows, columns, _, cells = _matrix(evals)
+        lines += [
+            "## Transfer matrix",
+            "",
+            "Greedy success rate with its 95% Wilson interval; the same episode seeds in every column.",
+            "",
+            "| trained | " + " | ".join(columns) + " |",
+            "|---|" + "---|" * len(columns),
+        ]
+        lines += [
+            f"| {r} | " + " | ".join(c or "-" for c in row) + " |" for r, row in zip(rows, cells, strict=True)
+        ]
+        lines += ["", "![transfer matrix](transfer_matrix.png)", ""]
+        for path, ev in evals:
+            for pair, diff in ev.get("paired", {}).items():
+                lo, hi = diff["success_rate"]["ci95"]
+                lines.append(
+                    f"- {_row_label(ev)}, {pair}: success difference {diff['success_rate']['mean']:+.1%} "
+                    f"[{lo:+.1%}, {hi:+.1%}] ({path.name})"
+                )
+        lines.append("")
+    if "learning_curves.png" in figs:
+        lines += ["## Learning curves", "", "![learning curves](learning_curves.png)", ""]
+    if "final_distance.png" in figs:
+        lines += ["## Final distance per domain", "", "![final distance](final_distance.png)", ""]
+    if "frames.png" in figs:
+        lines += ["## Example frames per evaluation domain", "", "![frames](frames.png)", ""]
+    if evals:
+        lines += [
+            "## Worst episodes",
+            "",
+            "| run | domain | episode seed | final distance (m) | record it |",
+            "|---|---|---:|---:|---|",
+        ]
+        for w in worst_episodes(evals):
+            lines.append(
+                f"| {w['run']} | {w['domain']} | {w['episode_seed']} | {w['final_distance']:.3f} | "
+                f"`{w['record']}` |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def to_html(md: str, figs: dict[str, bytes]) -> str:
+    """A self-contained HTML page of the markdown (images embedded as data URIs)."""
+    body = []
+    in_table = False
+    for line in md.splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if set("".join(cells)) <= set("-:"):
+                continue
+            tag = "th" if not in_table else "td"
+            if not in_table:
+                body.append("<table>")
+                in_table = True
+            body.append(
+                "<tr>" + "".join(f"<{tag}>{html.escape(c.strip('`'))}</{tag}>" for c in cells) + "</tr>"
+            )
+            continue
+        if in_table:
+            body.append("</table>")
+            in_table = False
+        if line.startswith("!["):
+            alt, name = line[2:].split("](")
+            data = base64.b64encode(figs[name.rstrip(")")]).decode()
+            body.append(f'<p><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}"></p>')
+        elif line.startswith("## "):
+            body.append(f"<h2>{html.escape(line[3:])}</h2>")
+        elif line.startswith("# "):
+            body.append(f"<h1>{html.escape(line[2:])}</h1>")
+        elif line.startswith("- "):
+            body.append(f"<p>{html.escape(line[2:])}</p>")
+        elif line:
+            body.append(f"<p>{html.escape(line)}</p>")
+    if in_table:
+        body.append("</table>")
+    style = (
+        "body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
+        "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}img{max-width:100%}"
+    )
+    return (
+        f"<!doctype html><html><head><meta charset='utf-8'><title>reach report</title><style>{style}</style>"
+        f"</head><body>{''.join(body)}</body></html>"
+    )
+
+
+def write_report(cfg: ReportConfig) -> Path:
+    """Validate the inputs, then write every file atomically."""
+    runs, evals = collect(cfg.inputs)
+    if cfg.out.exists() and not cfg.out.is_dir():
+        raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
+    figs = figures(runs, evals)
+    md = markdown(runs, evals, figs)
+    for name, data in figs.items():
+        atomic_write_bytes(cfg.out / name, data)
+    atomic_write_text(cfg.out / "report.md", md)
+    atomic_write_text(cfg.out / "report.html", to_html(md, figs))
+    print(f"wrote {cfg.out}/report.md, report.html and {len(figs)} figures")
+    return cfg.out
