@@ -16,6 +16,7 @@ from reach.demo import DemoConfig
 from reach.eval.harness import EvalConfig
 from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
+from reach.eval.study import StudyConfig
 from reach.train import TrainConfig
 from reach.vision.frames import FramesConfig
 
@@ -37,6 +38,7 @@ Command = Union[  # noqa: UP007
     Annotated[EvalConfig, subcommand("eval", description=EvalConfig.__doc__)],
     Annotated[RecordConfig, subcommand("record", description=RecordConfig.__doc__)],
     Annotated[ReportConfig, subcommand("report", description=ReportConfig.__doc__)],
+    Annotated[StudyConfig, subcommand("study", description=StudyConfig.__doc__)],
     Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
     Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
     Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
@@ -76,6 +78,10 @@ def main(argv: list[str] | None = None) -> int:
             from reach.eval.report import write_report
 
             write_report(cmd)
+        elif isinstance(cmd, StudyConfig):
+            from reach.eval.study import run_study
+
+            run_study(cmd)
         elif isinstance(cmd, ClassicConfig):
             from reach.classic import run as run_classic
 

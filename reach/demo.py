@@ -1,7 +1,12 @@
-"""``reach demo``: the README's main job, small enough for a 2-core CPU.
+"""``reach demo``: the README's main job, small enough for a 2-core CPU (about 5 minutes).
 
-Until the agents and evaluation land it measures the simulator against its peers and
-writes example frames; it grows into the short study as later issues land.
+1. the simulator's speed against gymnasium and dm_control (``reach bench env``, short);
+2. a frame grid of every domain;
+3. the short version of ``reach study``: DQN on synthetic and on randomized images,
+   evaluated on the same episode seeds across domains, the report and recordings.
+
+The training runs are far too short for good policies: the demo shows the whole
+pipeline, not the study's result (BENCHMARKS.md has the measured figures).
 """
 
 from __future__ import annotations
@@ -9,8 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from reach.agents.dqn import DQNConfig
 from reach.bench.env import BenchEnvConfig
 from reach.bench.env import run as bench_env
+from reach.eval.study import StudyConfig, run_study
 from reach.vision.domains import domain_names
 from reach.vision.frames import FramesConfig
 from reach.vision.frames import run as frames
@@ -18,23 +25,40 @@ from reach.vision.frames import run as frames
 
 @dataclass(frozen=True)
 class DemoConfig:
-    """Run the small end-to-end job: env benchmark against peers, then an example frame grid."""
+    """Run the small end-to-end job: env benchmark, frame grid, and the short study (DQN on
+    synthetic and on randomized images, evaluated across domains, report, recordings)."""
 
     out: Path = Path("demo")
-    """Folder for the outputs (bench_env.json, frames.png)."""
+    """Folder for every output."""
     seed: int = 0
-    """Seed of every episode and action sequence."""
+    """Seed of every episode, network and action sequence."""
+    steps: int = 10_000
+    """DQN training steps per study run (the default takes a few minutes on 2 cores)."""
+    episodes: int = 30
+    """Evaluation episodes per domain."""
 
 
 def run(cfg: DemoConfig) -> None:
-    """Benchmark the pixel env briefly and write a frame grid of every domain."""
+    """Every step in order; outputs land in ``cfg.out``."""
     if cfg.out.exists() and not cfg.out.is_dir():
         raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
     cfg.out.mkdir(parents=True, exist_ok=True)
+    print("== simulator speed against its peers")
     bench_env(
         BenchEnvConfig(
             steps=1000, peer_steps=150, rounds=1, seed=cfg.seed, json_out=cfg.out / "bench_env.json"
         )
     )
-    frames(FramesConfig(out=cfg.out / "frames.png", domains=",".join(domain_names()), seed=cfg.seed))
-    print(f"demo outputs in {cfg.out}/")
+    print("== frames of every domain")
+    domains = ",".join([*domain_names(), "readings:realistic"])
+    frames(FramesConfig(out=cfg.out / "frames.png", domains=domains, seed=cfg.seed))
+    print(f"== the short study: {cfg.steps} steps per run")
+    dqn = DQNConfig(
+        learning_starts=min(2_000, cfg.steps // 4), buffer_size=max(1_000, min(100_000, cfg.steps))
+    )
+    run_study(
+        StudyConfig(out=cfg.out / "study", steps=cfg.steps, seeds=(cfg.seed,), episodes=cfg.episodes, dqn=dqn)
+    )
+    print(
+        f"demo outputs in {cfg.out}/: bench_env.json, frames.png, study/ (runs, evals, report/, recordings)"
+    )

@@ -1,0 +1,114 @@
+"""``reach study``: Zhang et al. 2015 reproduced and extended, in one command.
+
+1. DQN trained on ``synthetic`` images; evaluated on ``synthetic``, ``sim``, ``realistic``
+   and synthetic-from-readings inside ``realistic`` (``readings:realistic``): the paper's
+   failure on real images and its fix.
+2. DQN trained on ``randomized`` (domain randomisation); evaluated on ``randomized``,
+   ``sim``, ``realistic``, ``dim-room`` and ``moved-camera``.
+3. The report over every evaluation, and recordings of the worst realistic episodes.
+
+Every training run is a normal run directory: a study that is interrupted and started
+again resumes unfinished runs and reuses finished ones and their evaluations.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from reach.agents.dqn import DQNConfig
+from reach.checkpoint import load_checkpoint
+from reach.eval.harness import EvalConfig, evaluate_run
+from reach.eval.record import RecordConfig, record_run
+from reach.eval.report import ReportConfig, worst_episodes, write_report
+from reach.train import TrainConfig, train
+
+ARMS: dict[str, tuple[str, str]] = {
+    "synthetic": ("synthetic", "synthetic,sim,realistic,readings:realistic"),
+    "randomized": ("randomized", "randomized,sim,realistic,dim-room,moved-camera"),
+}
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Train DQN on synthetic and on randomized images, evaluate both across domains on the
+    same episode seeds, and write the report and worst-episode recordings."""
+
+    out: Path
+    """Study folder (run directories, eval JSONs, report/, recordings)."""
+    steps: int = 150_000
+    """Training steps per run."""
+    seeds: tuple[int, ...] = (0,)
+    """Training seeds (one run per arm and seed)."""
+    episodes: int = 100
+    """Evaluation episodes per domain."""
+    workers: int = 2
+    """Evaluation worker processes."""
+    progress: bool = True
+    """Show progress bars."""
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    """DQN hyperparameters of every run."""
+
+
+def _finished(run: Path, steps: int) -> bool:
+    latest = run / "checkpoints" / "latest.pt"
+    return latest.is_file() and int(load_checkpoint(latest)["step"]) >= steps
+
+
+def run_study(cfg: StudyConfig) -> list[Path]:
+    """Run every arm and seed; returns the eval JSON paths."""
+    if not cfg.seeds or cfg.steps < 1 or cfg.episodes < 1:
+        raise ValueError("seeds, steps and episodes must be given and positive")
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    evals = []
+    for arm, (domain, eval_domains) in ARMS.items():
+        for seed in cfg.seeds:
+            run = cfg.out / f"dqn-{arm}-s{seed}"
+            if not _finished(run, cfg.steps):
+                resume = (run / "checkpoints" / "latest.pt").is_file()
+                print(f"== training DQN on {domain}, seed {seed}" + (" (resuming)" if resume else ""))
+                train(
+                    TrainConfig(
+                        out=run,
+                        domain=domain,
+                        steps=cfg.steps,
+                        seed=seed,
+                        reward="progress",
+                        resume=resume,
+                        eval_every=max(1, cfg.steps // 5),
+                        eval_episodes=20,
+                        checkpoint_every=max(1, cfg.steps // 10),
+                        progress=cfg.progress,
+                        dqn=cfg.dqn,
+                    )
+                )
+            eval_json = cfg.out / f"eval-{arm}-s{seed}.json"
+            if not eval_json.is_file():
+                print(f"== evaluating dqn-{arm}-s{seed} on {eval_domains}")
+                evaluate_run(
+                    EvalConfig(
+                        run=run,
+                        out=eval_json,
+                        domains=eval_domains,
+                        episodes=cfg.episodes,
+                        seed=seed,
+                        workers=cfg.workers,
+                        progress=cfg.progress,
+                    )
+                )
+            evals.append(eval_json)
+    write_report(ReportConfig(inputs=tuple(evals), out=cfg.out / "report"))
+    for path in evals:
+        data = json.loads(path.read_text())
+        worst = [w for w in worst_episodes([(path, data)]) if w["domain"] == "realistic"]
+        if worst:
+            record_run(
+                RecordConfig(
+                    run=Path(data["run"]),
+                    out=path.with_name(path.stem + "-worst-realistic.rrd"),
+                    domain="realistic",
+                    episode_seeds=tuple(w["episode_seed"] for w in worst),
+                )
+            )
+    return evals

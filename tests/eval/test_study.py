@@ -1,0 +1,31 @@
+"""The study runs end to end on tiny sizes and reuses finished work when started again."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from reach.agents.dqn import DQNConfig
+from reach.eval.study import StudyConfig, run_study
+
+
+def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path) -> None:
+    cfg = StudyConfig(
+        out=tmp_path / "study",
+        steps=60,
+        episodes=2,
+        workers=1,
+        progress=False,
+        dqn=DQNConfig(learning_starts=20, buffer_size=200, batch_size=8),
+    )
+    evals = run_study(cfg)
+    assert [p.name for p in evals] == ["eval-synthetic-s0.json", "eval-randomized-s0.json"]
+    syn = json.loads(evals[0].read_text())
+    assert list(syn["domains"]) == ["synthetic", "sim", "realistic", "readings:realistic"]
+    assert "realistic" in json.loads(evals[1].read_text())["domains"]
+    assert (cfg.out / "report" / "report.html").is_file()
+    stamp = evals[0].stat().st_mtime_ns
+    ckpt = (cfg.out / "dqn-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns
+    run_study(cfg)  # everything finished: nothing retrained or re-evaluated
+    assert evals[0].stat().st_mtime_ns == stamp
+    assert (cfg.out / "dqn-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns == ckpt
