@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import sys
 from dataclasses import dataclass
 from typing import Annotated, Union
@@ -46,50 +47,29 @@ Command = Union[  # noqa: UP007
 ]
 
 
+# Each command's runner, imported only when that command runs.
+RUNNERS: dict[type, str] = {
+    BenchEnvConfig: "reach.bench.env:run",
+    BenchTrainConfig: "reach.bench.train:run",
+    FramesConfig: "reach.vision.frames:run",
+    DemoConfig: "reach.demo:run",
+    TrainConfig: "reach.train:train",
+    EvalConfig: "reach.eval.harness:evaluate_run",
+    RecordConfig: "reach.eval.record:record_run",
+    ReportConfig: "reach.eval.report:write_report",
+    StudyConfig: "reach.eval.study:run_study",
+    ClassicConfig: "reach.classic:run",
+}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the chosen command; errors print one line and exit 2."""
     cmd = tyro.cli(OmitSubcommandPrefixes[Command], args=argv, prog="reach")
+    if isinstance(cmd, Bench):
+        cmd = cmd.which
+    module, function = RUNNERS[type(cmd)].split(":")
     try:
-        if isinstance(cmd, Bench) and isinstance(cmd.which, BenchTrainConfig):
-            from reach.bench.train import run as run_bench_train
-
-            run_bench_train(cmd.which)
-        elif isinstance(cmd, Bench):
-            from reach.bench.env import run as run_env
-
-            run_env(cmd.which)
-        elif isinstance(cmd, FramesConfig):
-            from reach.vision.frames import run as run_frames
-
-            run_frames(cmd)
-        elif isinstance(cmd, TrainConfig):
-            from reach.train import train
-
-            train(cmd)
-        elif isinstance(cmd, EvalConfig):
-            from reach.eval.harness import evaluate_run
-
-            evaluate_run(cmd)
-        elif isinstance(cmd, RecordConfig):
-            from reach.eval.record import record_run
-
-            record_run(cmd)
-        elif isinstance(cmd, ReportConfig):
-            from reach.eval.report import write_report
-
-            write_report(cmd)
-        elif isinstance(cmd, StudyConfig):
-            from reach.eval.study import run_study
-
-            run_study(cmd)
-        elif isinstance(cmd, ClassicConfig):
-            from reach.classic import run as run_classic
-
-            run_classic(cmd)
-        elif isinstance(cmd, DemoConfig):
-            from reach.demo import run as run_demo
-
-            run_demo(cmd)
+        getattr(importlib.import_module(module), function)(cmd)
     except (ValueError, FileNotFoundError, FileExistsError) as exc:
         print(f"reach: error: {exc}", file=sys.stderr)
         return 2

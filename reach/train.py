@@ -121,16 +121,21 @@ class TrainConfig:
         return json.loads(json.dumps(dataclasses.asdict(self), default=str))
 
 
-def _env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+def env_kwargs_from(config: dict[str, Any], domain: str) -> dict[str, Any]:
+    """Env arguments of a run's configuration (``config.json``), in ``domain``."""
     kwargs: dict[str, Any] = {
-        "obs_mode": cfg.obs_mode,
-        "action_mode": cfg.action_mode,
-        "domain": cfg.domain,
-        "image_size": cfg.image_size,
+        "obs_mode": config["obs_mode"],
+        "action_mode": "discrete" if config["agent"] == "dqn" else "continuous",
+        "domain": domain,
+        "image_size": config["image_size"],
     }
-    if cfg.reward is not None:
-        kwargs["reward"] = cfg.reward
+    if config.get("reward") is not None:
+        kwargs["reward"] = config["reward"]
     return kwargs
+
+
+def _env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    return env_kwargs_from(dataclasses.asdict(cfg), cfg.domain)
 
 
 def replay_action_dtype(space: gym.spaces.Space) -> np.dtype:

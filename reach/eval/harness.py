@@ -24,6 +24,7 @@ from tqdm import tqdm
 from reach.checkpoint import CheckpointError, load_checkpoint
 from reach.eval.stats import paired_difference, wilson_interval
 from reach.io import atomic_write_json
+from reach.train import env_kwargs_from
 
 CHUNK = 10
 """Episodes per work unit."""
@@ -56,7 +57,7 @@ def episode_seeds(seed: int, episodes: int) -> list[int]:
     return [int(s) for s in np.random.SeedSequence(seed).generate_state(episodes, dtype=np.uint32)]
 
 
-def _load(run: Path, checkpoint: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+def load_run(run: Path, checkpoint: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     config_path = run / "config.json"
     if not config_path.is_file():
         raise FileNotFoundError(f"{run} is not a run directory (no config.json)")
@@ -67,22 +68,10 @@ def _load(run: Path, checkpoint: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     return config, load_checkpoint(checkpoint)
 
 
-def _env_kwargs(config: dict[str, Any], domain: str) -> dict[str, Any]:
-    kwargs = {
-        "obs_mode": config["obs_mode"],
-        "action_mode": "discrete" if config["agent"] == "dqn" else "continuous",
-        "domain": domain,
-        "image_size": config["image_size"],
-    }
-    if config.get("reward") is not None:
-        kwargs["reward"] = config["reward"]
-    return kwargs
-
-
 _AGENTS: dict[str, Any] = {}
 
 
-def _agent_for(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) -> Any:
+def agent_for(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) -> Any:
     key = f"{run}|{checkpoint}"
     if key not in _AGENTS:
         import torch
@@ -112,8 +101,8 @@ def run_chunk(
     import reach  # noqa: F401  (GL backend and env registration in a spawned worker)
     from reach.sim import make_env
 
-    env = make_env(config["task"], **_env_kwargs(config, domain))
-    agent = _agent_for(run, checkpoint, config, env)
+    env = make_env(config["task"], **env_kwargs_from(config, domain))
+    agent = agent_for(run, checkpoint, config, env)
     records = []
     for episode_seed in seeds:
         obs, info = env.reset(seed=episode_seed)
@@ -169,7 +158,7 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     for domain in domains:
         check_domain(domain)
     checkpoint = cfg.checkpoint or cfg.run / "checkpoints" / "latest.pt"
-    config, _ = _load(cfg.run, checkpoint)
+    config, _ = load_run(cfg.run, checkpoint)
     seeds = episode_seeds(cfg.seed, cfg.episodes)
     units = [(d, seeds[i : i + CHUNK]) for d in domains for i in range(0, len(seeds), CHUNK)]
     args = [(str(cfg.run), str(checkpoint), config, d, s) for d, s in units]
@@ -222,4 +211,12 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     return out
 
 
-__all__ = ["CheckpointError", "EvalConfig", "episode_seeds", "evaluate_run", "summarize"]
+__all__ = [
+    "CheckpointError",
+    "EvalConfig",
+    "agent_for",
+    "episode_seeds",
+    "evaluate_run",
+    "load_run",
+    "summarize",
+]

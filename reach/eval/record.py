@@ -20,8 +20,9 @@ import rerun.blueprint as rrb
 import tyro
 from tqdm import tqdm
 
-from reach.eval.harness import _agent_for, _env_kwargs, _load, episode_seeds
+from reach.eval.harness import agent_for, episode_seeds, load_run
 from reach.recording import recording
+from reach.train import env_kwargs_from
 from reach.vision.domains import ReadingsRenderer, check_domain
 
 JPEG_QUALITY = 75
@@ -102,10 +103,10 @@ def record_run(cfg: RecordConfig) -> Path:
         raise ValueError(f"out: expected a .rrd path, got {cfg.out}")
     check_domain(cfg.domain)
     checkpoint = cfg.checkpoint or cfg.run / "checkpoints" / "latest.pt"
-    config, _ = _load(cfg.run, checkpoint)
+    config, _ = load_run(cfg.run, checkpoint)
     seeds = list(cfg.episode_seeds) or episode_seeds(cfg.seed, cfg.episodes)
-    env = make_env(config["task"], **_env_kwargs(config, cfg.domain))
-    agent = _agent_for(str(cfg.run), str(checkpoint), config, env)
+    env = make_env(config["task"], **env_kwargs_from(config, cfg.domain))
+    agent = agent_for(str(cfg.run), str(checkpoint), config, env)
     readings = cfg.domain.startswith("readings:")
     with recording(cfg.out, "reach-record") as rec:
         rec.send_blueprint(blueprint(readings))
