@@ -19,11 +19,14 @@ class CheckpointError(ValueError):
     """A checkpoint that is corrupt, not ours, or from another configuration."""
 
 
-def save_checkpoint(path: Path, payload: dict[str, Any]) -> Path:
-    """Serialise ``payload`` (tensors, numbers, strings, lists, dicts) and write it atomically."""
+def save_checkpoint(payload: dict[str, Any], *paths: Path) -> None:
+    """Serialise ``payload`` (tensors, numbers, strings, lists, dicts) once and write it
+    atomically to each path."""
     buf = io.BytesIO()
     torch.save({"format": FORMAT, **payload}, buf)
-    return atomic_write_bytes(path, buf.getvalue())
+    data = buf.getvalue()
+    for path in paths:
+        atomic_write_bytes(path, data)
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:

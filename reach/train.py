@@ -248,12 +248,10 @@ def write_recording(run: RunDir) -> None:
 
 def _save(run: RunDir, cfg: TrainConfig, agent: DQN | DDPG, step: int, episodes: int, keep: int) -> None:
     payload = {"config": cfg.to_json(), "agent_state": agent.state_dict(), "step": step, "episodes": episodes}
-    path = save_checkpoint(run.checkpoints / f"step_{step}.pt", payload)
-    save_checkpoint(run.latest, payload)
+    save_checkpoint(payload, run.checkpoints / f"step_{step}.pt", run.latest)
     periodic = sorted(run.checkpoints.glob("step_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
     for old in periodic[: max(0, len(periodic) - keep)]:
-        if old != path or keep == 0:
-            old.unlink(missing_ok=True)
+        old.unlink(missing_ok=True)
     write_recording(run)
 
 

@@ -21,7 +21,7 @@ import numpy as np
 import tyro
 from tqdm import tqdm
 
-from reach.checkpoint import CheckpointError, load_checkpoint
+from reach.checkpoint import load_checkpoint
 from reach.eval.stats import paired_difference, wilson_interval
 from reach.io import atomic_write_json
 from reach.train import env_kwargs_from
@@ -212,7 +212,6 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
 
 
 __all__ = [
-    "CheckpointError",
     "EvalConfig",
     "agent_for",
     "episode_seeds",

@@ -50,9 +50,8 @@ class RenderTarget:
 class DomainRenderer:
     """MuJoCo render of the arm scene with an appearance spec applied per episode."""
 
-    def __init__(self, target: RenderTarget, spec: AppearanceSpec) -> None:
-        if target.physics is None:
-            raise ValueError(f"domain {spec.name!r} needs an arm task (reach-3dof, reach-2dof)")
+    def __init__(self, target: RenderTarget, spec: AppearanceSpec, name: str | None = None) -> None:
+        physics = _need_arm(target, name or spec.name)
         settings = RenderSettings(
             width=target.width,
             height=target.height,
@@ -62,7 +61,7 @@ class DomainRenderer:
             shadow_size=512,
         )
         self.spec = spec
-        self.physics = target.physics
+        self.physics = physics
         self.mujoco = MujocoRenderer(target.model, target.data, settings)
         self.handles = ModelHandles(target.model)
         self.effects: CameraEffects | None = None
@@ -135,8 +134,7 @@ def _synthetic(target: RenderTarget) -> Renderer:
 
 def _preset(name: str) -> Callable[[RenderTarget], Renderer]:
     def factory(target: RenderTarget) -> Renderer:
-        _need_arm(target, name)
-        return DomainRenderer(target, PRESETS[name])
+        return DomainRenderer(target, PRESETS[name], name)
 
     return factory
 
@@ -197,6 +195,5 @@ def make_renderer(name: str, target: RenderTarget) -> Renderer:
         synthetic = SyntheticRenderer(physics, target.width, target.height, reading_noise=noise)
         return ReadingsRenderer(make_renderer(world, target), synthetic)
     if _is_path(name):
-        _need_arm(target, name)
-        return DomainRenderer(target, load_appearance(Path(name)))
+        return DomainRenderer(target, load_appearance(Path(name)), name)
     return DOMAINS[name](target)

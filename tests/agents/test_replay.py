@@ -96,8 +96,6 @@ def test_parallel_envs_keep_their_own_sequences() -> None:
             np.array([False, i == 1]),
             np.array([False, False]),
         )
-        if i == 1:  # env 1 reset: its next obs starts a new episode at 200
-            pass
     out = _by_first_obs(buf)
     assert out[0.0] == (1.5, 0.25, 2.0)
     assert out[100.0] == (3.0, 0.0, 102.0)  # env 1 terminated after 2 steps
