@@ -12,8 +12,12 @@ Run directory (DESIGN.md)::
 
 Resume (``--resume``) restores the step count, networks, optimisers, exploration schedule
 and RNG state from ``checkpoints/latest.pt`` and drops metrics lines past it, so no step is
-logged twice. The replay memory is not checkpointed (a 100k-frame buffer is 1.2 GB); after
-a resume it refills for ``learning_starts`` steps before updates continue.
+logged twice. By default the replay memory is not checkpointed (a 100k-frame buffer of
+64x64 images is 1.2 GB); after a resume it refills for ``learning_starts`` steps before
+updates continue, and the envs start new episodes. With ``--exact-resume`` the replay
+memory, every env's episode state (MuJoCo state, generators, step count, appearance) and
+the loop's counters are checkpointed too (``checkpoints/exact_N.npz``, plain arrays loaded
+without pickle), and a resumed run is step for step the run that was not interrupted.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from typing import Any, Literal
 import cv2
 import gymnasium as gym
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from reach.agents.ddpg import DDPG, DDPGConfig
@@ -36,9 +41,9 @@ from reach.agents.dqn import DQN, DQNConfig
 from reach.agents.encoders import pick_device, set_threads
 from reach.agents.replay import ReplayBuffer
 from reach.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
-from reach.io import atomic_write_json, atomic_write_text
+from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
 from reach.sim import get_task, make_env
-from reach.sim.vector import make_vector_env
+from reach.sim.vector import get_env_states, make_vector_env, set_env_states
 from reach.vision.domains import check_domain
 
 AGENT_KEYS = ("task", "agent", "domain", "obs_mode", "image_size", "reward", "seed", "steps")
@@ -82,6 +87,11 @@ class TrainConfig:
     """Observation frames saved to samples/ (and train.rrd) over the run."""
     resume: bool = False
     """Continue the run in --out from checkpoints/latest.pt."""
+    exact_resume: bool = False
+    """Also checkpoint the replay memory, each env's episode state and the loop's counters
+    (checkpoints/exact_N.npz), so that a resumed run continues exactly as the uninterrupted
+    run would have: same metrics, weights and evaluations. Costs disk about the size of the
+    replay memory at each checkpoint (only the newest is kept)."""
     device: str = "auto"
     """auto (CUDA when present), cpu or cuda."""
     progress: bool = True
@@ -196,6 +206,10 @@ class RunDir:
         """The newest checkpoint."""
         return self.checkpoints / "latest.pt"
 
+    def exact(self, step: int) -> Path:
+        """The ``--exact-resume`` state saved with the checkpoint of ``step``."""
+        return self.checkpoints / f"exact_{step}.npz"
+
     def log(self, record: dict[str, Any]) -> None:
         """Append one metrics line (flushed: a kill loses at most the line being written)."""
         with self.metrics.open("a", encoding="utf-8") as handle:
@@ -246,13 +260,53 @@ def write_recording(run: RunDir) -> None:
             rec.log("samples/observation", rr.EncodedImage(contents=png.read_bytes(), media_type="image/png"))
 
 
-def _save(run: RunDir, cfg: TrainConfig, agent: DQN | DDPG, step: int, episodes: int, keep: int) -> None:
+def _save(
+    run: RunDir,
+    cfg: TrainConfig,
+    agent: DQN | DDPG,
+    step: int,
+    episodes: int,
+    keep: int,
+    exact: dict[str, np.ndarray] | None = None,
+) -> None:
     payload = {"config": cfg.to_json(), "agent_state": agent.state_dict(), "step": step, "episodes": episodes}
+    if exact is not None:  # before latest.pt: a kill in between leaves the previous pair whole
+        atomic_write_npz(run.exact(step), exact)
     save_checkpoint(payload, run.checkpoints / f"step_{step}.pt", run.latest)
+    for old in run.checkpoints.glob("exact_*.npz"):
+        if old != run.exact(step):
+            old.unlink(missing_ok=True)
     periodic = sorted(run.checkpoints.glob("step_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
     for old in periodic[: max(0, len(periodic) - keep)]:
         old.unlink(missing_ok=True)
     write_recording(run)
+
+
+def _exact_state(
+    replay: ReplayBuffer, envs: gym.vector.VectorEnv, obs: np.ndarray, loop: dict[str, Any]
+) -> dict[str, np.ndarray]:
+    """What ``--exact-resume`` adds to a checkpoint, as plain arrays (JSON for the rest)."""
+    loop = {**loop, "envs": get_env_states(envs)}
+    return {
+        **replay.state_arrays(),
+        "loop/obs": obs,
+        "loop/torch_rng": torch.get_rng_state().numpy(),
+        "loop/json": np.array(json.dumps(loop)),
+    }
+
+
+def _load_exact(run: RunDir, step: int) -> dict[str, Any] | None:
+    path = run.exact(step)
+    if not path.is_file():
+        print(f"no exact state for step {step} ({path.name}): resuming with an empty replay memory")
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+        arrays["loop"] = json.loads(str(arrays.pop("loop/json")))
+    except (OSError, ValueError, KeyError) as exc:
+        raise CheckpointError(f"exact state {path} is corrupt: {exc}") from exc
+    return arrays
 
 
 def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
@@ -286,9 +340,11 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     envs = make_vector_env(cfg.task, cfg.num_envs, mode, **kwargs)
     agent = make_agent(cfg, envs.single_observation_space, envs.single_action_space)
     step, episodes = 0, 0
+    exact = None
     if state is not None:
         agent.load_state_dict(state["agent_state"])
         step, episodes = int(state["step"]), int(state["episodes"])
+        exact = _load_exact(run, step) if cfg.exact_resume else None
         run.truncate_metrics(step)
     acfg = cfg.agent_config
     space = envs.single_observation_space
@@ -313,12 +369,24 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     autoreset = np.zeros(cfg.num_envs, dtype=np.bool_)
     ep_return = np.zeros(cfg.num_envs)
     recent_success: deque[bool] = deque(maxlen=100)
+    next_update = step + acfg.train_freq
+    if exact is not None:  # continue mid-episode, with the replay memory as it was
+        loop = exact["loop"]
+        set_env_states(envs, loop["envs"])
+        obs = exact["loop/obs"]
+        replay.load_state_arrays(exact)
+        rng.bit_generator.state = loop["rng"]
+        torch.set_rng_state(torch.from_numpy(exact["loop/torch_rng"]))
+        autoreset = np.array(loop["autoreset"], dtype=np.bool_)
+        ep_return = np.array(loop["ep_return"], dtype=np.float64)
+        recent_success.extend(loop["recent_success"])
+        next_update = int(loop["next_update"])
+    refill = state is not None and exact is None  # resumed without its replay memory
     resume_step = step
     sample_every = max(1, cfg.steps // max(1, cfg.sample_frames)) if cfg.sample_frames else 0
     last: dict[str, Any] = {}
     next_eval = (step // cfg.eval_every + 1) * cfg.eval_every
     next_ckpt = (step // cfg.checkpoint_every + 1) * cfg.checkpoint_every
-    next_update = step + acfg.train_freq
     grad_steps = getattr(acfg, "gradient_steps", 1)
     overlap = hasattr(envs, "step_async") and cfg.num_envs > 1
     bar = tqdm(
@@ -331,14 +399,14 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             actions = agent.act(obs)
             if overlap:  # workers render this step while the learner updates below
                 envs.step_async(actions)
-            warm = step - resume_step >= acfg.learning_starts if state else step >= acfg.learning_starts
+            warm = step - resume_step >= acfg.learning_starts if refill else step >= acfg.learning_starts
             if warm and step >= next_update and replay.can_sample(acfg.batch_size):
                 while next_update <= step:
                     for _ in range(grad_steps):
                         metrics = agent.update(replay.sample(acfg.batch_size, rng))
                     next_update += acfg.train_freq
                 if agent.updates == grad_steps or agent.updates % 100 == 0:
-                    run.log({"step": step, **{f"loss/{k}": v for k, v in metrics.items()}})
+                    run.log({"step": step + cfg.num_envs, **{f"loss/{k}": v for k, v in metrics.items()}})
             elif step >= next_update:
                 next_update = step + acfg.train_freq
             if overlap:
@@ -354,7 +422,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 recent_success.append(bool(info["success"][e]))
                 run.log(
                     {
-                        "step": step,
+                        "step": step + cfg.num_envs,  # env steps done when it ended
                         "train/episode_return": float(ep_return[e]),
                         "train/success": bool(info["success"][e]),
                         "train/final_distance": float(info["distance"][e]),
@@ -384,7 +452,15 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 paused += time.perf_counter() - pause_start
             if step >= next_ckpt or step >= cfg.steps:
                 pause_start = time.perf_counter()
-                _save(run, cfg, agent, step, episodes, cfg.keep_checkpoints)
+                loop = {
+                    "autoreset": autoreset.tolist(),
+                    "ep_return": ep_return.tolist(),
+                    "recent_success": list(recent_success),
+                    "next_update": next_update,
+                    "rng": rng.bit_generator.state,
+                }
+                extra = _exact_state(replay, envs, obs, loop) if cfg.exact_resume else None
+                _save(run, cfg, agent, step, episodes, cfg.keep_checkpoints, extra)
                 next_ckpt += cfg.checkpoint_every
                 paused += time.perf_counter() - pause_start
             if cfg.progress and step % (50 * cfg.num_envs) == 0:

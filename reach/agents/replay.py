@@ -98,6 +98,45 @@ class ReplayBuffer:
         arrays = (self.obs, self.action, self.reward, self.kind, self.episode)
         return int(sum(a.nbytes for a in arrays))
 
+    # -- exact resume -------------------------------------------------------------------------
+    _ARRAYS = ("obs", "action", "reward", "kind", "episode")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The written slots and the write positions as plain arrays (for an ``.npz``)."""
+        rows = np.concatenate(
+            [np.arange(e * self.segment, e * self.segment + self.written[e]) for e in range(self.num_envs)]
+        )
+        out = {f"replay/{name}": getattr(self, name)[rows] for name in self._ARRAYS}
+        out["replay/written"] = self.written.copy()
+        out["replay/cursor"] = self.cursor.copy()
+        out["replay/current_episode"] = self._current_episode.copy()
+        counters = [self._next_episode, self.steps_added, self.capacity]
+        out["replay/counters"] = np.array(counters, dtype=np.int64)
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_arrays` output into a buffer of the same shape and capacity."""
+        next_episode, steps_added, capacity = (int(v) for v in arrays["replay/counters"])
+        written = np.asarray(arrays["replay/written"], dtype=np.int64)
+        if capacity != self.capacity or written.shape != self.written.shape:
+            raise ValueError(
+                f"replay state: saved for capacity {capacity} x {len(written)} envs, "
+                f"this buffer is {self.capacity} x {self.num_envs}"
+            )
+        rows = np.concatenate(
+            [np.arange(e * self.segment, e * self.segment + written[e]) for e in range(self.num_envs)]
+        )
+        for name in self._ARRAYS:
+            target = getattr(self, name)
+            values = arrays[f"replay/{name}"]
+            if values.shape[1:] != target.shape[1:] or values.dtype != target.dtype:
+                raise ValueError(f"replay state: {name} has shape/dtype {values.shape}/{values.dtype}")
+            target[rows] = values
+        self.written[:] = written
+        self.cursor[:] = arrays["replay/cursor"]
+        self._current_episode[:] = arrays["replay/current_episode"]
+        self._next_episode, self.steps_added = next_episode, steps_added
+
     # -- writing --------------------------------------------------------------------------------
     def _slot(self, env: int, offset: int) -> int:
         return env * self.segment + int(offset) % self.segment

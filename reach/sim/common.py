@@ -7,6 +7,7 @@ import dataclasses
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium import spaces
 
@@ -110,4 +111,70 @@ class RenderedEnv(gym.Env):
     def _image(self) -> np.ndarray:
         if self._frame is None:
             self._frame = self._renderer.render()
+            self._renders += 1
         return self._frame
+
+    # -- exact resume -------------------------------------------------------------------------
+    _renders = 0
+    _appearance_seed = 0
+
+    def _appearance_rng(self) -> np.random.Generator:
+        """The episode's appearance stream, drawn from the env's generator (after the pose)."""
+        self._appearance_seed = int(self.np_random.integers(2**63))
+        self._renders = 0
+        return np.random.default_rng(self._appearance_seed)
+
+    def _mj(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        raise NotImplementedError
+
+    def _model_state(self) -> dict[str, list[float]]:
+        """Model fields an episode changes (none for the arm: its target is a mocap body)."""
+        return {}
+
+    def _set_model_state(self, state: dict[str, list[float]]) -> None:
+        """Restore :meth:`_model_state`."""
+
+    def _forward(self) -> None:
+        model, data = self._mj()
+        mujoco.mj_forward(model, data)
+
+    def get_state(self) -> dict[str, Any]:
+        """The episode's full state as JSON-safe values; :meth:`set_state` continues it exactly.
+
+        MuJoCo's integration state (positions, velocities, mocap, warm start, time), the
+        env's generator, the step count and the episode's appearance seed. Frames already
+        drawn are counted, so per-frame camera noise continues from the same point.
+        """
+        model, data = self._mj()
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(model, spec))
+        mujoco.mj_getState(model, data, physics, spec)
+        return {
+            "physics": physics.tolist(),
+            "model": self._model_state(),
+            "np_random": self.np_random.bit_generator.state,
+            "steps": self._steps,
+            "appearance_seed": self._appearance_seed,
+            "renders": self._renders,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`get_state` output (the env must have been made with the same arguments)."""
+        model, data = self._mj()
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.asarray(state["physics"], dtype=np.float64)
+        if physics.shape != (mujoco.mj_stateSize(model, spec),):
+            raise ValueError("env state: the physics state does not fit this env's model")
+        generator = np.random.Generator(np.random.PCG64())
+        generator.bit_generator.state = state["np_random"]
+        self._np_random = generator
+        self._set_model_state(state["model"])
+        mujoco.mj_setState(model, data, physics, spec)
+        self._forward()
+        self._appearance_seed = int(state["appearance_seed"])
+        self._renderer.reset(np.random.default_rng(self._appearance_seed))
+        for _ in range(int(state["renders"])):  # advance per-frame noise to where it was
+            self._renderer.render()
+        self._renders = int(state["renders"])
+        self._steps = int(state["steps"])
+        self._frame = None

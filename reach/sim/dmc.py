@@ -99,7 +99,7 @@ class DMCReacherEnv(RenderedEnv):
         """Start an episode; the suite's own sampler draws from a state seeded by ours."""
         super().reset(seed=seed)
         self._env.task._random = np.random.RandomState(int(self.np_random.integers(2**31)))
-        appearance_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+        appearance_rng = self._appearance_rng()
         self._env.reset()
         self._renderer.reset(appearance_rng)
         self._steps = 0
@@ -130,6 +130,18 @@ class DMCReacherEnv(RenderedEnv):
         terminated = bool(self.cfg.terminate_on_success and info["success"])
         truncated = not terminated and self._steps >= self.cfg.max_steps
         return self._observe(), reward, terminated, truncated, info
+
+    def _mj(self) -> tuple[Any, Any]:
+        return self._physics.model.ptr, self._physics.data.ptr
+
+    def _model_state(self) -> dict[str, list[float]]:
+        return {"target_pos": self._physics.named.model.geom_pos["target"].tolist()}
+
+    def _set_model_state(self, state: dict[str, list[float]]) -> None:
+        self._physics.named.model.geom_pos["target"] = state["target_pos"]
+
+    def _forward(self) -> None:
+        self._physics.forward()
 
     def _observe(self) -> np.ndarray:
         if self.obs_mode == "pixels":

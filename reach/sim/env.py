@@ -98,7 +98,7 @@ class ReachEnv(RenderedEnv):
         start, goal = T.sample_episode(self.np_random, self.cfg)
         # The appearance gets its own stream, drawn after the episode: the same seed gives
         # the same pose and target in every domain, whatever a domain samples.
-        appearance_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+        appearance_rng = self._appearance_rng()
         self.physics.set_target(goal)
         self.physics.set_joint_angles(start)
         self._renderer.reset(appearance_rng)
@@ -127,6 +127,12 @@ class ReachEnv(RenderedEnv):
         return self._observe(), reward, terminated, truncated, self._info(distance, success)
 
     # -- helpers ------------------------------------------------------------------------------
+    def _mj(self) -> tuple[Any, Any]:
+        return self.physics.model, self.physics.data
+
+    def _forward(self) -> None:
+        self.physics.forward()
+
     def _observe(self) -> np.ndarray:
         if self.obs_mode == "pixels":
             return self._image()

@@ -119,6 +119,16 @@ def _worker(
                     obs_buf[offset + i] = obs
                     infos.append(info)
                 pipe.send(("ok", (rewards, terms, truncs, _group_info(infos))))
+            elif command == "get_state":
+                states = [
+                    {**env.unwrapped.get_state(), "autoreset": need_reset[i]} for i, env in enumerate(envs)
+                ]
+                pipe.send(("ok", states))
+            elif command == "set_state":
+                for i, (env, state) in enumerate(zip(envs, data, strict=True)):
+                    env.unwrapped.set_state(state)
+                    need_reset[i] = bool(state["autoreset"])
+                pipe.send(("ok", None))
             elif command == "close":
                 pipe.send(("ok", None))
                 return
@@ -255,6 +265,20 @@ class BatchedAsyncVectorEnv(VectorEnv):
         self.step_async(actions)
         return self.step_wait()
 
+    def get_env_states(self) -> list[dict[str, Any]]:
+        """Each env's :meth:`~reach.sim.common.RenderedEnv.get_state` plus its autoreset flag."""
+        for pipe in self._pipes:
+            pipe.send(("get_state", None))
+        return [state for group in self._gather() for state in group]
+
+    def set_env_states(self, states: Sequence[dict[str, Any]]) -> None:
+        """Restore :meth:`get_env_states` output."""
+        if len(states) != self.num_envs:
+            raise ValueError(f"states: {self.num_envs} needed, got {len(states)}")
+        for pipe, part in zip(self._pipes, self._slices, strict=True):
+            pipe.send(("set_state", list(states[part])))
+        self._gather()
+
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the workers and free the shared observation buffer."""
         if self._closed:
@@ -308,3 +332,27 @@ def make_vector_env(
         return gym.vector.SyncVectorEnv(fns)
     workers = num_workers or min(num_envs, os.cpu_count() or 1)
     return BatchedAsyncVectorEnv(fns, num_workers=workers, pin_workers=pin_workers, context=context)
+
+
+def get_env_states(envs: VectorEnv) -> list[dict[str, Any]]:
+    """Every env's exact state (see ``RenderedEnv.get_state``) with its autoreset flag."""
+    if isinstance(envs, BatchedAsyncVectorEnv):
+        return envs.get_env_states()
+    if isinstance(envs, gym.vector.SyncVectorEnv):
+        flags = envs._autoreset_envs
+        return [{**env.unwrapped.get_state(), "autoreset": bool(flags[i])} for i, env in enumerate(envs.envs)]
+    raise TypeError(f"cannot read env states of {type(envs).__name__}")
+
+
+def set_env_states(envs: VectorEnv, states: Sequence[dict[str, Any]]) -> None:
+    """Restore :func:`get_env_states` output into envs made with the same arguments."""
+    if isinstance(envs, BatchedAsyncVectorEnv):
+        envs.set_env_states(states)
+        return
+    if not isinstance(envs, gym.vector.SyncVectorEnv):
+        raise TypeError(f"cannot set env states of {type(envs).__name__}")
+    if len(states) != envs.num_envs:
+        raise ValueError(f"states: {envs.num_envs} needed, got {len(states)}")
+    for i, (env, state) in enumerate(zip(envs.envs, states, strict=True)):
+        env.unwrapped.set_state(state)
+        envs._autoreset_envs[i] = bool(state["autoreset"])

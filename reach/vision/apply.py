@@ -56,8 +56,15 @@ class ModelHandles:
         self.distractors = [m.geom(f"distractor{i}").id for i in range(MAX_DISTRACTORS)]
 
 
-def apply(handles: ModelHandles, a: Sampled) -> list[int]:
-    """Write ``a`` into the model; return the ids of textures whose pixels changed."""
+def apply(handles: ModelHandles, a: Sampled, patterned: frozenset[str] = frozenset()) -> list[int]:
+    """Write ``a`` into the model; return the ids of textures whose pixels changed.
+
+    ``patterned``: texture slots whose spec can draw a pattern. In those a plain colour is
+    drawn as a one-colour texture; only a slot that is always plain unbinds its texture
+    (``mat_texid`` -1, 1.5x faster to render). Unbinding after a patterned episode left
+    MuJoCo's GL context drawing the material differently from a fresh context (7 of 14
+    resets, measured), so images depended on the episodes before.
+    """
     m = handles.model
     for key, mat in handles.color_mat.items():
         m.mat_rgba[mat, :3] = a.colors[key]
@@ -73,7 +80,7 @@ def apply(handles: ModelHandles, a: Sampled) -> list[int]:
     for key, tex in handles.textures.items():
         kind, c1, c2, scale = a.textures[key]
         mat = handles.table_mat if key == "table_texture" else handles.floor_mat
-        if kind == "solid":  # a plain colour needs no texture sampling (1.5x faster render)
+        if kind == "solid" and key not in patterned:  # no texture sampling: faster render
             m.mat_texid[mat, _RGB] = -1
             m.mat_rgba[mat, :3] = c1
             continue

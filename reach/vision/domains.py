@@ -65,11 +65,13 @@ class DomainRenderer:
         self.mujoco = MujocoRenderer(target.model, target.data, settings)
         self.handles = ModelHandles(target.model)
         self.effects: CameraEffects | None = None
+        slots = ("table_texture", "background_texture")
+        self.patterned = frozenset(key for key in slots if set(getattr(spec, key).kinds) - {"solid"})
 
     def reset(self, rng: np.random.Generator) -> None:
         """Sample this episode's appearance and write it into the model."""
         sampled = sample(self.spec, rng, self.physics.target_xy())
-        changed = apply(self.handles, sampled)
+        changed = apply(self.handles, sampled, self.patterned)
         self.physics.forward()  # camera and lights moved
         self.mujoco.upload_textures(changed)
         effects = CameraEffects(sampled.effects, np.random.default_rng(sampled.noise_seed))

@@ -132,3 +132,27 @@ def test_bad_arguments() -> None:
         ReplayBuffer(4, (1,), np.float32, (), np.int64, n_step=3)
     with pytest.raises(ValueError, match="num_envs"):
         ReplayBuffer(40, (1,), np.float32, (), np.int64, num_envs=0)
+
+
+@pytest.mark.parametrize("fill", [5, 200])  # partly filled, and wrapped around
+def test_state_arrays_round_trip(fill: int) -> None:
+    buf = _buf(capacity=64, num_envs=2)
+    for i in range(fill):
+        end = i % 7 == 6
+        buf.add(
+            np.array([[i], [100 + i]]),
+            np.array([i % 3, i % 2]),
+            np.array([0.5 * i, -i]),
+            np.array([[i + 1], [101 + i]]),
+            np.array([end, False]),
+            np.array([False, i % 11 == 10]),
+        )
+    arrays = buf.state_arrays()
+    assert len(arrays["replay/obs"]) == int(buf.written.sum()) <= 64, "only written slots are saved"
+    copy = _buf(capacity=64, num_envs=2)
+    copy.load_state_arrays(arrays)
+    assert _by_first_obs(copy) == _by_first_obs(buf)
+    a, b = buf.sample(16, np.random.default_rng(1)), copy.sample(16, np.random.default_rng(1))
+    assert np.array_equal(a.obs, b.obs) and np.array_equal(a.reward, b.reward)
+    with pytest.raises(ValueError, match="capacity"):
+        _buf(capacity=32, num_envs=2).load_state_arrays(arrays)

@@ -236,3 +236,65 @@ def test_parallel_envs_render_while_the_learner_updates(tmp_path: Path) -> None:
     assert any(k.startswith("loss/") for r in records for k in r)
     assert last["train_steps_per_s"] > 0
     assert load_checkpoint(cfg.out / "checkpoints" / "latest.pt")["step"] == 200
+
+
+def _metrics_without_timing(run: Path) -> list[dict]:
+    out = []
+    for line in (run / "metrics.jsonl").read_text().splitlines():
+        record = json.loads(line)
+        record.pop("train/steps_per_s", None)  # wall-clock dependent
+        out.append(record)
+    return out
+
+
+def _tensors(state: object) -> list[torch.Tensor]:
+    if isinstance(state, torch.Tensor):
+        return [state]
+    if isinstance(state, dict):
+        return [t for key in sorted(state, key=str) for t in _tensors(state[key])]
+    if isinstance(state, (list, tuple)):
+        return [t for value in state for t in _tensors(value)]
+    return []
+
+
+@pytest.mark.parametrize(("agent", "domain", "num_envs"), [("dqn", "randomized", 1), ("ddpg", "sim", 2)])
+def test_exact_resume_matches_the_uninterrupted_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, agent: str, domain: str, num_envs: int
+) -> None:
+    """Interrupted between checkpoints (mid-episode), resumed with --exact-resume: the same
+    metrics, evaluations and final weights as a run that was never interrupted."""
+    kw = {"agent": agent, "domain": domain, "num_envs": num_envs, "steps": 240, "eval_every": 120}
+    clean = _cfg(tmp_path / "clean", exact_resume=True, **kw)
+    train(clean)
+    import reach.train as train_module
+
+    original = train_module.ReplayBuffer.add
+    calls = {"n": 0}
+
+    def interrupted_add(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        calls["n"] += 1
+        if calls["n"] == 130 // num_envs:
+            raise KeyboardInterrupt
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(train_module.ReplayBuffer, "add", interrupted_add)
+    cut = _cfg(tmp_path / "cut", exact_resume=True, **kw)
+    with pytest.raises(KeyboardInterrupt):
+        train(cut)
+    monkeypatch.setattr(train_module.ReplayBuffer, "add", original)
+    assert load_checkpoint(cut.out / "checkpoints" / "latest.pt")["step"] == 80
+    assert (cut.out / "checkpoints" / "exact_80.npz").is_file()
+    train(_cfg(tmp_path / "cut", exact_resume=True, resume=True, **kw))
+    assert _metrics_without_timing(cut.out) == _metrics_without_timing(clean.out)
+    a = load_checkpoint(clean.out / "checkpoints" / "latest.pt")["agent_state"]
+    b = load_checkpoint(cut.out / "checkpoints" / "latest.pt")["agent_state"]
+    assert all(torch.equal(x, y) for x, y in zip(_tensors(a), _tensors(b), strict=True))
+    assert [p.name for p in (cut.out / "checkpoints").glob("exact_*.npz")] == ["exact_240.npz"]
+
+
+def test_resume_without_exact_state_falls_back_to_a_refill(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    train(_cfg(tmp_path, steps=80))
+    train(_cfg(tmp_path, steps=80, resume=True, exact_resume=True))
+    assert "resuming with an empty replay memory" in capsys.readouterr().out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import pickle
 import warnings
 
@@ -174,3 +175,65 @@ def test_bad_actions_are_refused(task: str) -> None:
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.nan] * env.action_space.shape[0]))
+
+
+STATE_CASES = [
+    ("reach-3dof", "sim"),
+    ("reach-3dof", "randomized"),
+    ("reach-3dof", "realistic"),
+    ("reach-3dof", "readings:realistic"),
+    ("reach-2dof", "synthetic"),
+    ("dmc-reacher-easy", "sim"),
+]
+
+
+@pytest.mark.parametrize(("task", "domain"), STATE_CASES, ids=[f"{t}-{d}" for t, d in STATE_CASES])
+def test_env_state_continues_the_episode_exactly(task: str, domain: str) -> None:
+    """get_state in one env, set_state in a fresh one: the same steps, resets and images."""
+    kw: dict[str, object] = {"domain": domain}
+    if task.startswith("dmc"):
+        kw["max_steps"] = 60  # so that the rollout crosses a reset
+    a = _make(task, "pixels", "discrete", **kw).unwrapped
+    a.reset(seed=3)
+    for t in range(7):
+        a.step(t % a.action_space.n)
+    a.reset()  # a history of episodes behind the saved one
+    a.step(0)
+    state = json.loads(json.dumps(a.get_state()))  # JSON-safe
+    b = _make(task, "pixels", "discrete", **kw).unwrapped
+    b.reset(seed=99)
+    b.set_state(state)
+    steps = 0
+    for t in range(150):  # crosses at least one reset for every task here
+        ra, rb = a.step(t % a.action_space.n), b.step(t % a.action_space.n)
+        assert np.array_equal(ra[0], rb[0]), f"image differs at step {t}"
+        assert ra[1:4] == rb[1:4]
+        if ra[2] or ra[3]:
+            steps += 1
+            assert np.array_equal(a.reset()[0], b.reset()[0])
+    assert steps >= 1
+    a.close()
+    b.close()
+
+
+def test_randomized_images_do_not_depend_on_earlier_episodes() -> None:
+    """A plain-coloured episode after a patterned one renders as in a fresh env (this failed
+    when plain colours unbound the texture: MuJoCo's context kept drawing the old one)."""
+    a = _make("reach-3dof", "pixels", "discrete", domain="randomized").unwrapped
+    a.reset(seed=0)
+    for seed in range(1, 13):
+        a.reset(seed=seed)
+        fresh = _make("reach-3dof", "pixels", "discrete", domain="randomized").unwrapped
+        fresh.reset(seed=seed)
+        assert np.array_equal(a.step(0)[0], fresh.step(0)[0]), f"episode seed {seed}"
+        fresh.close()
+    a.close()
+
+
+def test_set_state_refuses_another_model() -> None:
+    state = _make("reach-3dof", "state", "discrete").unwrapped
+    state.reset(seed=0)
+    other = _make("dmc-reacher-easy", "state", "discrete").unwrapped
+    other.reset(seed=0)
+    with pytest.raises(ValueError, match="physics state"):
+        other.set_state(state.get_state())
