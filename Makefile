@@ -1,7 +1,7 @@
 # Set-up is two commands on a fresh machine: `make demo` and `make test`.
 # Both create .venv if it is missing, install torch==2.13.0 first when no torch is
 # installed (the CPU build on these machines; a plain `torch` would pull a CUDA build of
-# several GB), then this package with its dev extra.
+# several GB), then this package with its dev and ray extras.
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   ?= .venv
@@ -16,7 +16,7 @@ $(PY):
 
 $(STAMP): pyproject.toml | $(PY)
 	@$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install "torch==2.13.0"
-	$(PY) -m pip install -e ".[dev]"
+	$(PY) -m pip install -e ".[dev,ray]"
 	@touch $(STAMP)
 
 install: $(STAMP)

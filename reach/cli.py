@@ -11,6 +11,7 @@ import tyro
 from tyro.conf import OmitSubcommandPrefixes, subcommand
 
 from reach.bench.env import BenchEnvConfig
+from reach.bench.sweep import BenchSweepConfig
 from reach.bench.train import BenchTrainConfig
 from reach.classic import ClassicConfig
 from reach.demo import DemoConfig
@@ -18,6 +19,7 @@ from reach.eval.harness import EvalConfig
 from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
 from reach.eval.study import StudyConfig
+from reach.sweep import SweepConfig
 from reach.train import TrainConfig
 from reach.vision.frames import FramesConfig
 
@@ -30,6 +32,7 @@ class Bench:
         Union[  # noqa: UP007  (tyro reads the subcommands from this Union)
             Annotated[BenchEnvConfig, subcommand("env", description=BenchEnvConfig.__doc__)],
             Annotated[BenchTrainConfig, subcommand("train", description=BenchTrainConfig.__doc__)],
+            Annotated[BenchSweepConfig, subcommand("sweep", description=BenchSweepConfig.__doc__)],
         ]
     ]
 
@@ -40,6 +43,7 @@ Command = Union[  # noqa: UP007
     Annotated[RecordConfig, subcommand("record", description=RecordConfig.__doc__)],
     Annotated[ReportConfig, subcommand("report", description=ReportConfig.__doc__)],
     Annotated[StudyConfig, subcommand("study", description=StudyConfig.__doc__)],
+    Annotated[SweepConfig, subcommand("sweep", description=SweepConfig.__doc__)],
     Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
     Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
     Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
@@ -51,6 +55,7 @@ Command = Union[  # noqa: UP007
 RUNNERS: dict[type, str] = {
     BenchEnvConfig: "reach.bench.env:run",
     BenchTrainConfig: "reach.bench.train:run",
+    BenchSweepConfig: "reach.bench.sweep:run",
     FramesConfig: "reach.vision.frames:run",
     DemoConfig: "reach.demo:run",
     TrainConfig: "reach.train:train",
@@ -58,6 +63,7 @@ RUNNERS: dict[type, str] = {
     RecordConfig: "reach.eval.record:record_run",
     ReportConfig: "reach.eval.report:write_report",
     StudyConfig: "reach.eval.study:run_study",
+    SweepConfig: "reach.sweep:run_sweep",
     ClassicConfig: "reach.classic:run",
 }
 

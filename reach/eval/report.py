@@ -30,7 +30,7 @@ class ReportConfig:
     """Write a report (markdown, self-contained HTML, PNG figures) from runs and eval JSONs."""
 
     inputs: tyro.conf.Positional[tuple[Path, ...]]
-    """Run directories and/or eval JSON files."""
+    """Run directories, eval JSON files and/or sweep folders (reach sweep --out)."""
     out: Path
     """Folder for report.md, report.html and the figures."""
 
@@ -80,7 +80,15 @@ def collect(inputs: tuple[Path, ...]) -> tuple[list[tuple[Path, dict]], list[tup
         raise ValueError("give at least one run directory or eval JSON")
     runs, evals = [], []
     for path in inputs:
-        if path.is_dir():
+        if path.is_dir() and (path / "sweep.json").is_file():
+            found = sorted(p for p in path.glob("*/eval.json"))
+            if not found:
+                raise ValueError(f"sweep folder {path} holds no finished trial (no */eval.json)")
+            for eval_path in found:
+                data = _read_json(eval_path)
+                _check_eval(eval_path, data)
+                evals.append((eval_path, data))
+        elif path.is_dir():
             config = _run_config(path)
             if config is None:
                 raise ValueError(f"{path} is not a run directory (no config.json)")
@@ -98,6 +106,68 @@ def collect(inputs: tuple[Path, ...]) -> tuple[list[tuple[Path, dict]], list[tup
             if config is not None:
                 runs.append((run, config))
     return runs, evals
+
+
+def seed_groups(evals: list[tuple[Path, dict]]) -> dict[tuple[str, str, str], dict[str, dict[int, float]]]:
+    """Success rates by (agent, task, training domain), then evaluation domain, then seed."""
+    groups: dict[tuple[str, str, str], dict[str, dict[int, float]]] = {}
+    for _, data in evals:
+        config = _run_config(Path(data["run"])) or {}
+        key = (str(config.get("agent", "?")), str(config.get("task", "?")), str(config.get("domain", "?")))
+        seed = int(config.get("seed", -1))
+        for domain, entry in data["domains"].items():
+            groups.setdefault(key, {}).setdefault(domain, {})[seed] = entry["success_rate"]
+    return groups
+
+
+def across_seeds(rates: list[float]) -> dict[str, Any]:
+    """Mean over seeds with a 95% Student-t interval across seeds, and the interquartile
+    mean (rliable's IQM: scipy's 25% trimmed mean) from 4 seeds on."""
+    from scipy import stats
+
+    x = np.asarray(rates, dtype=np.float64)
+    out: dict[str, Any] = {"n": int(x.size), "mean": float(x.mean()), "ci95": None, "iqm": None}
+    if x.size >= 2:
+        half = float(stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
+        out["ci95"] = [max(0.0, out["mean"] - half), min(1.0, out["mean"] + half)]
+    if x.size >= 4:
+        out["iqm"] = float(stats.trim_mean(x, 0.25))
+    return out
+
+
+def _seed_table(evals: list[tuple[Path, dict]]) -> list[str]:
+    groups = seed_groups(evals)
+    if not any(len(seeds) > 1 for by_domain in groups.values() for seeds in by_domain.values()):
+        return []
+    columns: list[str] = []
+    for by_domain in groups.values():
+        columns += [d for d in by_domain if d not in columns]
+    lines = [
+        "## Transfer matrix across seeds",
+        "",
+        "Mean greedy success over training seeds with its 95% interval across seeds (Student t); "
+        "IQM: interquartile mean over seeds (from 4 seeds).",
+        "",
+        "| agent | task | trained on | " + " | ".join(columns) + " |",
+        "|---|---|---|" + "---|" * len(columns),
+    ]
+    for (agent, task, domain), by_domain in groups.items():
+        cells = []
+        for col in columns:
+            seeds = by_domain.get(col)
+            if not seeds:
+                cells.append("-")
+                continue
+            agg = across_seeds(list(seeds.values()))
+            cell = f"{agg['mean']:.0%}"
+            if agg["ci95"]:
+                cell += f" [{agg['ci95'][0]:.0%}, {agg['ci95'][1]:.0%}]"
+            if agg["iqm"] is not None:
+                cell += f" IQM {agg['iqm']:.0%}"
+            cells.append(cell + f" (n={agg['n']})")
+        lines.append(f"| {agent} | {task} | {domain} | " + " | ".join(cells) + " |")
+    lines += ["", "Per seed below.", ""]
+    return lines
 
 
 def _row_label(data: dict[str, Any]) -> str:
@@ -220,6 +290,7 @@ def markdown(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]], figs
     """report.md."""
     lines = ["# reach report", ""]
     if evals:
+        lines += _seed_table(evals)
         rows, columns, _, cells = _matrix(evals)
         lines += [
             "## Transfer matrix",

@@ -153,7 +153,8 @@ def domain_names() -> list[str]:
     return list(DOMAINS)
 
 
-def _is_path(name: str) -> bool:
+def is_path(name: str) -> bool:
+    """Whether a domain name is an appearance file (a path or a YAML/TOML name)."""
     return name.lower().endswith(APPEARANCE_SUFFIXES) or "/" in name
 
 
@@ -181,7 +182,7 @@ def check_domain(name: str) -> None:
         raise ValueError(f"domain must be a non-empty string, got {name!r}")
     if name.startswith(f"{READINGS}:"):
         check_domain(_parse_readings(name)[0])
-    elif _is_path(name):
+    elif is_path(name):
         load_appearance(name)
     elif name not in DOMAINS:
         valid = [*domain_names(), "readings:WORLD[:NOISE]", "PATH.yaml|.toml"]
@@ -196,6 +197,6 @@ def make_renderer(name: str, target: RenderTarget) -> Renderer:
         physics = _need_arm(target, name)
         synthetic = SyntheticRenderer(physics, target.width, target.height, reading_noise=noise)
         return ReadingsRenderer(make_renderer(world, target), synthetic)
-    if _is_path(name):
+    if is_path(name):
         return DomainRenderer(target, load_appearance(Path(name)), name)
     return DOMAINS[name](target)
