@@ -15,7 +15,7 @@ from torch import nn
 
 from reach.agents.encoders import is_image_space, make_encoder, soft_update
 from reach.agents.replay import Batch
-from reach.vision.augment import random_shift
+from reach.vision.augment import random_shift_hwc
 
 
 @dataclass(frozen=True)
@@ -191,11 +191,7 @@ class DDPG:
         return self._scale(mu.astype(np.float32))
 
     def _augment(self, x: torch.Tensor) -> torch.Tensor:
-        if not self.images or self.cfg.shift_pad == 0:
-            return x
-        # random_shift works on (B, C, H, W); our images are (B, H, W, C)
-        shifted = random_shift(x.permute(0, 3, 1, 2), self.cfg.shift_pad, self.torch_gen)
-        return shifted.permute(0, 2, 3, 1)
+        return random_shift_hwc(x, self.cfg.shift_pad, self.torch_gen) if self.images else x
 
     def update(self, batch: Batch) -> dict[str, float]:
         """One critic (and encoder) step, then one actor step on detached features."""

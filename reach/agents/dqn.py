@@ -12,8 +12,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.encoders import make_encoder, soft_update
+from reach.agents.encoders import is_image_space, make_encoder, soft_update
 from reach.agents.replay import Batch
+from reach.vision.augment import random_shift_hwc
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,8 @@ class DQNConfig:
     """Units of the head's hidden layer."""
     channels: tuple[int, int, int] = (16, 32, 32)
     """Widths of the three conv layers (images only)."""
+    shift_pad: int = 0
+    """DrQ random-shift augmentation of image batches by up to this many pixels (0: off)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
@@ -74,6 +77,8 @@ class DQNConfig:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
+        if self.shift_pad < 0:
+            raise ValueError(f"dqn.shift_pad: must be >= 0, got {self.shift_pad}")
         if self.learning_starts < 0:
             raise ValueError(f"dqn.learning_starts: must be >= 0, got {self.learning_starts}")
         if self.batch_size > self.buffer_size:
@@ -147,6 +152,8 @@ class DQN:
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng(seed)
+        self.torch_gen = torch.Generator().manual_seed(seed)
+        self.images = is_image_space(obs_space)
         self.step = 0
         self.updates = 0
         self._last_target_step = 0
@@ -171,6 +178,9 @@ class DQN:
         dev = self.device
         obs = torch.as_tensor(batch.obs, device=dev)
         next_obs = torch.as_tensor(batch.next_obs, device=dev)
+        if self.images and self.cfg.shift_pad:
+            obs = random_shift_hwc(obs, self.cfg.shift_pad, self.torch_gen)
+            next_obs = random_shift_hwc(next_obs, self.cfg.shift_pad, self.torch_gen)
         action = torch.as_tensor(batch.action, device=dev).long()
         reward = torch.as_tensor(batch.reward, device=dev)
         discount = torch.as_tensor(batch.discount, device=dev)
@@ -211,6 +221,7 @@ class DQN:
             "updates": self.updates,
             "last_target_step": self._last_target_step,
             "rng": self.rng.bit_generator.state,
+            "torch_gen": self.torch_gen.get_state(),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -221,3 +232,5 @@ class DQN:
         self.step, self.updates = int(state["step"]), int(state["updates"])
         self._last_target_step = int(state["last_target_step"])
         self.rng.bit_generator.state = state["rng"]
+        if "torch_gen" in state:
+            self.torch_gen.set_state(state["torch_gen"])

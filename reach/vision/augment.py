@@ -64,3 +64,12 @@ def color_jitter(
     grey = 0.299 * x[:, 0:1] + 0.587 * x[:, 1:2] + 0.114 * x[:, 2:3]
     x = (x - grey) * fs + grey
     return x.round_().clamp_(0, 255).to(torch.uint8)
+
+
+def random_shift_hwc(
+    images: torch.Tensor, pad: int, generator: torch.Generator | None = None
+) -> torch.Tensor:
+    """:func:`random_shift` for ``(B, H, W, C)`` batches (the agents' layout); ``pad`` 0 is a no-op."""
+    if pad == 0:
+        return images
+    return random_shift(images.permute(0, 3, 1, 2), pad, generator).permute(0, 2, 3, 1)
