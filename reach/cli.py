@@ -79,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, FileExistsError) as exc:
         print(f"reach: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("reach: interrupted; checkpoints are kept (--resume, or run the sweep again)", file=sys.stderr)
+        return 130
     return 0
 
 

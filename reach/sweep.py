@@ -439,7 +439,9 @@ class Board:
     def __init__(self, names: list[str], steps: int, runs: dict[str, Path], enabled: bool) -> None:
         self.runs, self.steps, self.enabled = runs, steps, enabled
         self.state = dict.fromkeys(names, "pending")
-        self.attempt = dict.fromkeys(names, 0)
+        # Attempts made before this sweep started: a trial shows as running only once it
+        # has started an attempt of its own.
+        self.attempt = {name: int(trial_state(runs[name]).get("attempt", 0)) for name in names}
         self.start = time.perf_counter()
         self.bar = tqdm(total=steps * len(names), desc="sweep", unit="step", disable=not enabled)
 
