@@ -45,3 +45,46 @@ def test_report_names_missing_and_malformed_inputs(tmp_path: Path, capsys: pytes
     assert main(["report", str(partial), "--out", str(tmp_path / "r")]) == 2
     assert "missing checkpoint, domains, episodes" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_across_seeds_on_known_inputs() -> None:
+    from reach.eval.report import across_seeds
+
+    one = across_seeds([0.4])
+    assert one == {"n": 1, "mean": 0.4, "ci95": None, "iqm": None}
+    two = across_seeds([0.5, 0.7])  # mean 0.6, sd/sqrt(2) = 0.1, t(0.975, 1) = 12.706
+    assert two["mean"] == pytest.approx(0.6) and two["ci95"] == [0.0, 1.0] and two["iqm"] is None
+    three = across_seeds([0.5, 0.6, 0.7])  # sd/sqrt(3) = 0.0577, t(0.975, 2) = 4.303
+    assert three["ci95"] == pytest.approx([0.6 - 0.24843, 0.6 + 0.24843], abs=1e-4)
+    four = across_seeds([0.0, 0.2, 0.3, 1.0])  # IQM drops the lowest and the highest
+    assert four["mean"] == pytest.approx(0.375) and four["iqm"] == pytest.approx(0.25)
+
+
+def test_report_of_a_sweep_folder_aggregates_seeds(run_dir: Path, tmp_path: Path) -> None:
+    template = tmp_path / "template.json"
+    evaluate_run(EvalConfig(run=run_dir, out=template, domains="sim,synthetic", episodes=2, progress=False))
+    config = json.loads((run_dir / "config.json").read_text())
+    sweep = tmp_path / "sweep"
+    rates = {0: (0.0, 0.5), 1: (0.2, 0.5), 2: (0.3, 0.5), 3: (1.0, 0.5)}
+    for seed, (sim, synthetic) in rates.items():
+        trial = sweep / f"dqn-reach-3dof-sim-s{seed}"
+        trial.mkdir(parents=True)
+        (trial / "config.json").write_text(json.dumps({**config, "seed": seed}))
+        data = json.loads(template.read_text())
+        data["run"] = str(trial)
+        data["domains"]["sim"]["success_rate"] = sim
+        data["domains"]["synthetic"]["success_rate"] = synthetic
+        (trial / "eval.json").write_text(json.dumps(data))
+    (sweep / "sweep.json").write_text("{}")
+    out = write_report(ReportConfig(inputs=(sweep,), out=tmp_path / "report"))
+    md = (out / "report.md").read_text()
+    assert "## Transfer matrix across seeds" in md
+    row = next(line for line in md.splitlines() if line.startswith("| dqn | reach-3dof | sim |"))
+    assert "38% [" in row and "IQM 25% (n=4)" in row  # sim: mean 0.375, IQM 0.25
+    assert "50% [50%, 50%] IQM 50% (n=4)" in row
+    assert md.count("| dqn on sim (seed ") == 4, "per-seed detail follows"
+    with pytest.raises(ValueError, match="no finished trial"):
+        empty = tmp_path / "empty"
+        empty.mkdir()
+        (empty / "sweep.json").write_text("{}")
+        write_report(ReportConfig(inputs=(empty,), out=tmp_path / "r2"))
