@@ -273,6 +273,10 @@ def load_sweep(path: Path) -> SweepSpec:
             check_domain(domain)
         except ValueError as exc:
             raise _fail(path, f"eval_domains: {exc}") from exc
+    names = [t.name for t in trials(spec)]
+    clash = sorted({n for n in names if names.count(n) > 1})
+    if clash:
+        raise _fail(path, f"two trials would share the folder {clash[0]} (domains with the same file name?)")
     for trial in trials(spec):
         try:
             train_config(spec, trial, Path("unused")).validate()

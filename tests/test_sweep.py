@@ -84,6 +84,7 @@ def _metrics(run: Path) -> list[dict]:
         (lambda s: s.replace("cpus = 1", "cpus = 0"), "cpus must be > 0"),
         (lambda s: s.replace("[train]\n", "[train]\nseed = 3\n"), "train\\] has unknown keys \\['seed'\\]"),
         (lambda s: s + "\n[[", "not valid TOML"),
+        (lambda s: s.replace('["sim"]', '["a/look.yaml", "b/look.yaml"]'), "share the folder"),
     ],
 )
 def test_bad_sweep_files_are_refused(tmp_path: Path, edit: object, match: str) -> None:
