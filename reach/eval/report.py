@@ -309,7 +309,7 @@ def markdown(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]], figs
                 lo, hi = diff["success_rate"]["ci95"]
                 lines.append(
                     f"- {_row_label(ev)}, {pair}: success difference {diff['success_rate']['mean']:+.1%} "
-                    f"[{lo:+.1%}, {hi:+.1%}] ({path.name})"
+                    f"[{lo:+.1%}, {hi:+.1%}] ({path.parent.name}/{path.name})"
                 )
         lines.append("")
     if "learning_curves.png" in figs:
