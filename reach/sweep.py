@@ -66,7 +66,7 @@ except ModuleNotFoundError:  # Python 3.10
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
 from reach.io import atomic_write_json
-from reach.train import TrainConfig
+from reach.train import TrainConfig, train, trained_to
 
 DEFAULT_RETRIES = 2
 """Retries of a crashed trial (Ray's ``max_retries``) unless the sweep file says otherwise."""
@@ -359,13 +359,6 @@ def trial_state(run: Path) -> dict[str, Any]:
         return {}
 
 
-def _finished_training(run: Path, steps: int) -> bool:
-    from reach.checkpoint import load_checkpoint
-
-    latest = run / "checkpoints" / "latest.pt"
-    return latest.is_file() and int(load_checkpoint(latest)["step"]) >= steps
-
-
 def run_trial(spec_json: dict[str, Any], trial_json: dict[str, Any], out: str) -> dict[str, Any]:
     """Train (or resume) one trial, then evaluate it; safe to call again after a crash.
 
@@ -388,10 +381,8 @@ def run_trial(spec_json: dict[str, Any], trial_json: dict[str, Any], out: str) -
             contextlib.redirect_stderr(log),
         ):
             print(f"== attempt {attempt} on {info['host']} (pid {info['pid']})", flush=True)
-            if not _finished_training(run, spec.steps):
+            if not trained_to(run, spec.steps):
                 resume = (run / "checkpoints" / "latest.pt").is_file()
-                from reach.train import train
-
                 train(train_config(spec, trial, run, resume=resume))
             if not eval_path.is_file():
                 evaluate_run(

@@ -309,6 +309,12 @@ def _load_exact(run: RunDir, step: int) -> dict[str, Any] | None:
     return arrays
 
 
+def trained_to(run: Path, steps: int) -> bool:
+    """Whether the run in ``run`` has a checkpoint at ``steps`` or later."""
+    latest = RunDir(run).latest
+    return latest.is_file() and int(load_checkpoint(latest)["step"]) >= steps
+
+
 def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
     """Create or reopen the run directory; refuse to overwrite a run without --resume."""
     run = RunDir(cfg.out)
@@ -452,14 +458,16 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 paused += time.perf_counter() - pause_start
             if step >= next_ckpt or step >= cfg.steps:
                 pause_start = time.perf_counter()
-                loop = {
-                    "autoreset": autoreset.tolist(),
-                    "ep_return": ep_return.tolist(),
-                    "recent_success": list(recent_success),
-                    "next_update": next_update,
-                    "rng": rng.bit_generator.state,
-                }
-                extra = _exact_state(replay, envs, obs, loop) if cfg.exact_resume else None
+                extra = None
+                if cfg.exact_resume:
+                    loop = {
+                        "autoreset": autoreset.tolist(),
+                        "ep_return": ep_return.tolist(),
+                        "recent_success": list(recent_success),
+                        "next_update": next_update,
+                        "rng": rng.bit_generator.state,
+                    }
+                    extra = _exact_state(replay, envs, obs, loop)
                 _save(run, cfg, agent, step, episodes, cfg.keep_checkpoints, extra)
                 next_ckpt += cfg.checkpoint_every
                 paused += time.perf_counter() - pause_start

@@ -178,7 +178,7 @@ class DQN:
         dev = self.device
         obs = torch.as_tensor(batch.obs, device=dev)
         next_obs = torch.as_tensor(batch.next_obs, device=dev)
-        if self.images and self.cfg.shift_pad:
+        if self.images:
             obs = random_shift_hwc(obs, self.cfg.shift_pad, self.torch_gen)
             next_obs = random_shift_hwc(next_obs, self.cfg.shift_pad, self.torch_gen)
         action = torch.as_tensor(batch.action, device=dev).long()

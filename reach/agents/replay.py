@@ -101,11 +101,15 @@ class ReplayBuffer:
     # -- exact resume -------------------------------------------------------------------------
     _ARRAYS = ("obs", "action", "reward", "kind", "episode")
 
+    def _written_rows(self, written: np.ndarray) -> np.ndarray:
+        """Slots holding data: each env's segment fills from its start before it wraps."""
+        return np.concatenate(
+            [np.arange(e * self.segment, e * self.segment + written[e]) for e in range(self.num_envs)]
+        )
+
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The written slots and the write positions as plain arrays (for an ``.npz``)."""
-        rows = np.concatenate(
-            [np.arange(e * self.segment, e * self.segment + self.written[e]) for e in range(self.num_envs)]
-        )
+        rows = self._written_rows(self.written)
         out = {f"replay/{name}": getattr(self, name)[rows] for name in self._ARRAYS}
         out["replay/written"] = self.written.copy()
         out["replay/cursor"] = self.cursor.copy()
@@ -123,9 +127,7 @@ class ReplayBuffer:
                 f"replay state: saved for capacity {capacity} x {len(written)} envs, "
                 f"this buffer is {self.capacity} x {self.num_envs}"
             )
-        rows = np.concatenate(
-            [np.arange(e * self.segment, e * self.segment + written[e]) for e in range(self.num_envs)]
-        )
+        rows = self._written_rows(written)
         for name in self._ARRAYS:
             target = getattr(self, name)
             values = arrays[f"replay/{name}"]

@@ -81,7 +81,7 @@ def collect(inputs: tuple[Path, ...]) -> tuple[list[tuple[Path, dict]], list[tup
     runs, evals = [], []
     for path in inputs:
         if path.is_dir() and (path / "sweep.json").is_file():
-            found = sorted(p for p in path.glob("*/eval.json"))
+            found = sorted(path.glob("*/eval.json"))
             if not found:
                 raise ValueError(f"sweep folder {path} holds no finished trial (no */eval.json)")
             for eval_path in found:

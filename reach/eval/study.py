@@ -18,11 +18,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from reach.agents.dqn import DQNConfig
-from reach.checkpoint import load_checkpoint
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
 from reach.eval.report import ReportConfig, worst_episodes, write_report
-from reach.train import TrainConfig, train
+from reach.train import TrainConfig, train, trained_to
 
 ARMS: dict[str, tuple[str, str]] = {
     "synthetic": ("synthetic", "synthetic,sim,realistic,readings:realistic"),
@@ -51,11 +50,6 @@ class StudyConfig:
     """DQN hyperparameters of every run."""
 
 
-def _finished(run: Path, steps: int) -> bool:
-    latest = run / "checkpoints" / "latest.pt"
-    return latest.is_file() and int(load_checkpoint(latest)["step"]) >= steps
-
-
 def run_study(cfg: StudyConfig) -> list[Path]:
     """Run every arm and seed; returns the eval JSON paths."""
     if not cfg.seeds or cfg.steps < 1 or cfg.episodes < 1:
@@ -65,7 +59,7 @@ def run_study(cfg: StudyConfig) -> list[Path]:
     for arm, (domain, eval_domains) in ARMS.items():
         for seed in cfg.seeds:
             run = cfg.out / f"dqn-{arm}-s{seed}"
-            if not _finished(run, cfg.steps):
+            if not trained_to(run, cfg.steps):
                 resume = (run / "checkpoints" / "latest.pt").is_file()
                 print(f"== training DQN on {domain}, seed {seed}" + (" (resuming)" if resume else ""))
                 train(

@@ -134,10 +134,6 @@ class RenderedEnv(gym.Env):
     def _set_model_state(self, state: dict[str, list[float]]) -> None:
         """Restore :meth:`_model_state`."""
 
-    def _forward(self) -> None:
-        model, data = self._mj()
-        mujoco.mj_forward(model, data)
-
     def get_state(self) -> dict[str, Any]:
         """The episode's full state as JSON-safe values; :meth:`set_state` continues it exactly.
 
@@ -170,7 +166,7 @@ class RenderedEnv(gym.Env):
         self._np_random = generator
         self._set_model_state(state["model"])
         mujoco.mj_setState(model, data, physics, spec)
-        self._forward()
+        mujoco.mj_forward(model, data)
         self._appearance_seed = int(state["appearance_seed"])
         self._renderer.reset(np.random.default_rng(self._appearance_seed))
         for _ in range(int(state["renders"])):  # advance per-frame noise to where it was

@@ -140,9 +140,6 @@ class DMCReacherEnv(RenderedEnv):
     def _set_model_state(self, state: dict[str, list[float]]) -> None:
         self._physics.named.model.geom_pos["target"] = state["target_pos"]
 
-    def _forward(self) -> None:
-        self._physics.forward()
-
     def _observe(self) -> np.ndarray:
         if self.obs_mode == "pixels":
             return self._image()

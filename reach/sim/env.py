@@ -130,9 +130,6 @@ class ReachEnv(RenderedEnv):
     def _mj(self) -> tuple[Any, Any]:
         return self.physics.model, self.physics.data
 
-    def _forward(self) -> None:
-        self.physics.forward()
-
     def _observe(self) -> np.ndarray:
         if self.obs_mode == "pixels":
             return self._image()

@@ -75,6 +75,19 @@ def _concat_info(parts: list[dict[str, Any]], sizes: list[int]) -> dict[str, Any
     return out
 
 
+def _read_states(envs: Sequence[gym.Env], autoreset: Sequence[bool]) -> list[dict[str, Any]]:
+    """Each env's ``RenderedEnv.get_state`` with its pending-autoreset flag."""
+    pairs = zip(envs, autoreset, strict=True)
+    return [{**env.unwrapped.get_state(), "autoreset": bool(flag)} for env, flag in pairs]
+
+
+def _write_states(envs: Sequence[gym.Env], states: Sequence[dict[str, Any]]) -> list[bool]:
+    """Restore :func:`_read_states` output; returns the autoreset flags."""
+    for env, state in zip(envs, states, strict=True):
+        env.unwrapped.set_state(state)
+    return [bool(state["autoreset"]) for state in states]
+
+
 def _worker(
     pipe: mp.connection.Connection,
     env_fns: list[EnvFn],
@@ -120,14 +133,9 @@ def _worker(
                     infos.append(info)
                 pipe.send(("ok", (rewards, terms, truncs, _group_info(infos))))
             elif command == "get_state":
-                states = [
-                    {**env.unwrapped.get_state(), "autoreset": need_reset[i]} for i, env in enumerate(envs)
-                ]
-                pipe.send(("ok", states))
+                pipe.send(("ok", _read_states(envs, need_reset)))
             elif command == "set_state":
-                for i, (env, state) in enumerate(zip(envs, data, strict=True)):
-                    env.unwrapped.set_state(state)
-                    need_reset[i] = bool(state["autoreset"])
+                need_reset = _write_states(envs, data)
                 pipe.send(("ok", None))
             elif command == "close":
                 pipe.send(("ok", None))
@@ -339,8 +347,7 @@ def get_env_states(envs: VectorEnv) -> list[dict[str, Any]]:
     if isinstance(envs, BatchedAsyncVectorEnv):
         return envs.get_env_states()
     if isinstance(envs, gym.vector.SyncVectorEnv):
-        flags = envs._autoreset_envs
-        return [{**env.unwrapped.get_state(), "autoreset": bool(flags[i])} for i, env in enumerate(envs.envs)]
+        return _read_states(envs.envs, envs._autoreset_envs)
     raise TypeError(f"cannot read env states of {type(envs).__name__}")
 
 
@@ -353,6 +360,4 @@ def set_env_states(envs: VectorEnv, states: Sequence[dict[str, Any]]) -> None:
         raise TypeError(f"cannot set env states of {type(envs).__name__}")
     if len(states) != envs.num_envs:
         raise ValueError(f"states: {envs.num_envs} needed, got {len(states)}")
-    for i, (env, state) in enumerate(zip(envs.envs, states, strict=True)):
-        env.unwrapped.set_state(state)
-        envs._autoreset_envs[i] = bool(state["autoreset"])
+    envs._autoreset_envs[:] = _write_states(envs.envs, states)
