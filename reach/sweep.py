@@ -189,7 +189,7 @@ def _coerce(path: Path, where: str, default: Any, value: Any) -> Any:
     elif isinstance(default, tuple):
         ok = isinstance(value, list)
         value = tuple(value) if ok else value
-    else:  # str or None (e.g. reward)
+    else:  # str (e.g. reward)
         ok = isinstance(value, str)
     if not ok:
         raise _fail(path, f"{where}: expected {type(default).__name__}, got {value!r}")
@@ -207,6 +207,8 @@ def _overrides(path: Path, cls: type, table: Any, where: str, skip: set[str]) ->
     for key, value in table.items():
         f = fields[key]
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        if default is None:  # an optional field: the type named in its annotation
+            default = next((t() for t in (float, int) if t.__name__ in str(f.type)), "")
         out[key] = _coerce(path, f"{where}.{key}", default, value)
     return out
 

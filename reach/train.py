@@ -43,10 +43,23 @@ from reach.agents.replay import ReplayBuffer
 from reach.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
 from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
 from reach.sim import get_task, make_env
+from reach.sim.task import ArmTaskConfig
 from reach.sim.vector import get_env_states, make_vector_env, set_env_states
 from reach.vision.domains import check_domain
 
-AGENT_KEYS = ("task", "agent", "domain", "obs_mode", "image_size", "reward", "seed", "steps")
+ARM_REWARD_TERMS = ("step_cost", "idle_penalty")
+"""Reward options of the arm tasks that ``reach train`` passes to the env when set."""
+AGENT_KEYS = (
+    "task",
+    "agent",
+    "domain",
+    "obs_mode",
+    "image_size",
+    "reward",
+    *ARM_REWARD_TERMS,
+    "seed",
+    "steps",
+)
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds from here on: held out from training resets."""
 
@@ -73,6 +86,11 @@ class TrainConfig:
     """Observation size for pixels."""
     reward: Literal["dense", "progress", "sparse", "dmc"] | None = None
     """Reward kind (default: the task's preset; see reach.sim.task)."""
+    step_cost: float | None = None
+    """Arm tasks: reward subtracted on every step; default: the task's preset (0)."""
+    idle_penalty: float | None = None
+    """Arm tasks: reward subtracted on a step that moves no joint (a hold, or a push against a
+    joint limit); default: the task's preset (0)."""
     num_envs: int = 1
     """Parallel envs; more than one runs them in worker processes so rendering overlaps learning."""
     eval_every: int = 10_000
@@ -112,6 +130,9 @@ class TrainConfig:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
         if self.keep_checkpoints < 0 or self.sample_frames < 0:
             raise ValueError("keep_checkpoints and sample_frames must be >= 0")
+        for name in ARM_REWARD_TERMS:
+            if getattr(self, name) is not None and not isinstance(get_task(self.task).config, ArmTaskConfig):
+                raise ValueError(f"{name}: only for the arm tasks, not {self.task!r}")
         pick_device(self.device)
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()
         make_env(self.task, **_env_kwargs(self)).close()  # env arguments (e.g. reward) checked here
@@ -139,8 +160,9 @@ def env_kwargs_from(config: dict[str, Any], domain: str) -> dict[str, Any]:
         "domain": domain,
         "image_size": config["image_size"],
     }
-    if config.get("reward") is not None:
-        kwargs["reward"] = config["reward"]
+    for name in ("reward", *ARM_REWARD_TERMS):
+        if config.get(name) is not None:
+            kwargs[name] = config[name]
     return kwargs
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from reach.checkpoint import load_checkpoint
-from reach.sweep import SweepConfig, SweepError, Trial, load_sweep, run_sweep, run_trial
+from reach.sweep import SweepConfig, SweepError, Trial, load_sweep, run_sweep, run_trial, train_config, trials
 
 ray = pytest.importorskip("ray")
 
@@ -79,6 +79,8 @@ def _metrics(run: Path) -> list[dict]:
         (lambda s: s + "\nbogus = 1\n", "unknown keys \\['bogus'\\]"),
         (lambda s: s.replace('tasks = ["reach-3dof"]\n', ""), "missing keys \\['tasks'\\]"),
         (lambda s: s.replace("image_size = 40", "image_size = 'big'"), "train.image_size: expected int"),
+        (lambda s: s.replace("[train]\n", "[train]\nstep_cost = 'x'\n"), "train.step_cost: expected float"),
+        (lambda s: s.replace("[train]\n", "[train]\nreward = 1\n"), "train.reward: expected str"),
         (lambda s: s.replace("batch_size = 16", "batch_size = 16\nlr = 1"), "train.dqn\\] has unknown keys"),
         (lambda s: s.replace("batch_size = 16", "batch_size = 6000"), "batch_size"),
         (lambda s: s.replace("cpus = 1", "cpus = 0"), "cpus must be > 0"),
@@ -92,6 +94,14 @@ def test_bad_sweep_files_are_refused(tmp_path: Path, edit: object, match: str) -
     path.write_text(edit(path.read_text()))  # type: ignore[operator]
     with pytest.raises(SweepError, match=match):
         load_sweep(path)
+
+
+def test_optional_train_options_reach_each_trial(tmp_path: Path) -> None:
+    path = _sweep_file(tmp_path)
+    path.write_text(path.read_text().replace("[train]\n", "[train]\nstep_cost = 0.1\nreward = 'progress'\n"))
+    spec = load_sweep(path)
+    cfg = train_config(spec, trials(spec)[0], tmp_path / "run")
+    assert (cfg.step_cost, cfg.idle_penalty, cfg.reward) == (0.1, None, "progress")
 
 
 def test_cli_refuses_a_bad_sweep_file_without_starting_ray(tmp_path: Path) -> None:
@@ -197,3 +207,27 @@ def test_a_killed_trial_is_retried_and_matches_a_clean_run(
     a = json.loads((run / "eval.json").read_text())["domains"]
     b = json.loads((clean / "eval.json").read_text())["domains"]
     assert a == b
+
+
+def test_bench_sweep_reports_ratios_of_its_own_timings(tmp_path: Path) -> None:
+    from reach.bench.sweep import BenchSweepConfig
+    from reach.bench.sweep import run as bench_sweep
+
+    out = tmp_path / "bench.json"
+    result = bench_sweep(BenchSweepConfig(steps=100, episodes=1, workers=2, rounds=1, json_out=out))
+    saved = json.loads(out.read_text())
+    assert saved["trials"] == 4 and saved["ratio"] == pytest.approx(result["ratio"])
+    rounds = saved["rounds_s"]
+    assert all(len(v) == 1 and v[0] > 0 for v in rounds.values())
+    assert saved["ratio"] == pytest.approx(rounds["sweep"][0] / rounds["sequential"][0])
+    assert saved["ratio_same_resources"] == pytest.approx(
+        rounds["sweep"][0] / rounds["sequential_same_resources"][0]
+    )
+
+
+def test_bench_sweep_refuses_zero_rounds() -> None:
+    from reach.bench.sweep import BenchSweepConfig
+    from reach.bench.sweep import run as bench_sweep
+
+    with pytest.raises(ValueError, match="rounds"):
+        bench_sweep(BenchSweepConfig(rounds=0))

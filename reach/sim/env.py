@@ -28,8 +28,9 @@ class ReachEnv(RenderedEnv):
         domain: renderer and appearance (see :mod:`reach.vision.domains`).
         image_size: observation height and width in pixels.
         render_mode: ``None`` or ``rgb_array`` (the camera image at ``image_size``).
-        reward, max_steps, joint_step, max_joint_change, success_radius, success_bonus:
-            override the preset's :class:`reach.sim.task.ArmTaskConfig` field of that name.
+        reward, max_steps, joint_step, max_joint_change, success_radius, success_bonus,
+        step_cost, idle_penalty: override the preset's :class:`reach.sim.task.ArmTaskConfig`
+            field of that name.
 
     Episodes end with ``terminated`` when the fingertip comes within ``success_radius``
     (0.07 m by default: the radius of the target disc)
@@ -51,6 +52,8 @@ class ReachEnv(RenderedEnv):
         max_joint_change: float | None = None,
         success_radius: float | None = None,
         success_bonus: float | None = None,
+        step_cost: float | None = None,
+        idle_penalty: float | None = None,
     ) -> None:
         cfg = self._configure(
             task,
@@ -67,6 +70,8 @@ class ReachEnv(RenderedEnv):
             max_joint_change=max_joint_change,
             success_radius=success_radius,
             success_bonus=success_bonus,
+            step_cost=step_cost,
+            idle_penalty=idle_penalty,
         )
         self.physics = ArmPhysics(build_model(cfg, self.image_size, self.image_size))
         self._renderer: Renderer = make_renderer(
@@ -108,7 +113,7 @@ class ReachEnv(RenderedEnv):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Apply one joint command; see the class docstring for the action sets."""
-        q = self.physics.joint_angles()
+        q = before = self.physics.joint_angles()
         previous = self.physics.fingertip_to_target()
         if self.action_mode == "discrete":
             q = T.apply_discrete(q, self._check_discrete(action), self.cfg.joint_step, self.cfg.joint_limits)
@@ -116,12 +121,14 @@ class ReachEnv(RenderedEnv):
             q = T.apply_continuous(
                 q, self._check_continuous(action), self.cfg.max_joint_change, self.cfg.joint_limits
             )
+        idle = bool(np.array_equal(q, before))
         self.physics.set_joint_angles(q)
         self._steps += 1
         self._frame = None
         distance = self.physics.fingertip_to_target()
         success = T.is_success(distance, self.cfg.success_radius)
         reward = T.reward(distance, success, self.cfg.reward, self.cfg.success_bonus, previous)
+        reward -= self.cfg.step_cost + (self.cfg.idle_penalty if idle else 0.0)
         terminated = success
         truncated = not terminated and self._steps >= self.cfg.max_steps
         return self._observe(), reward, terminated, truncated, self._info(distance, success)

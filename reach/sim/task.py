@@ -41,6 +41,15 @@ class ArmTaskConfig:
     best policy is unchanged) plus the bonus; ``sparse``: the bonus on success, 0 otherwise."""
     success_bonus: float = 10.0
     """Reward added on the step that reaches the target."""
+    step_cost: float = 0.0
+    """Subtracted from the reward of every step. With the ``progress`` reward a loop (back and
+    forth between two poses, or standing still) otherwise sums to zero, so its bootstrapped
+    value can stay as high as the way to the target; the cost makes every loop lose."""
+    idle_penalty: float = 0.0
+    """Subtracted from the reward of a step that leaves every joint where it was: a hold
+    action, or a push against a joint limit. Such a step loops back to the same state, the
+    case DQN's bootstrapped values unlearn slowest (its value decays by ``gamma`` per target
+    update); the penalty makes it worse than moving at once."""
     min_target_distance: float = 0.25
     """Targets are sampled at least this far from the initial fingertip (metres)."""
     min_target_radius: float = 0.2
@@ -71,6 +80,9 @@ class ArmTaskConfig:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
         if self.max_steps < 1:
             raise ValueError(f"max_steps: must be at least 1, got {self.max_steps}")
+        for name in ("step_cost", "idle_penalty"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if self.reward not in ("dense", "progress", "sparse"):
             raise ValueError(f"reward: one of dense, progress, sparse for the arm, got {self.reward!r}")
 

@@ -201,6 +201,9 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
         (["--task", "reach-9dof"], "valid: dmc-reacher-easy"),
         (["--domain", "mars"], "unknown domain"),
         (["--reward", "dmc"], "reward: one of dense, progress, sparse"),
+        (["--idle-penalty", "-1"], "idle_penalty: must be >= 0"),
+        (["--task", "dmc-reacher-easy", "--idle-penalty", "0.1"], "idle_penalty: only for the arm tasks"),
+        (["--task", "dmc-reacher-hard", "--step-cost", "0.1"], "step_cost: only for the arm tasks"),
     ],
 )
 def test_bad_hyperparameters_are_refused(

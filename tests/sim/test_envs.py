@@ -122,6 +122,41 @@ def test_sparse_reward_option() -> None:
     assert reward == (10.0 if terminated else 0.0)
 
 
+@pytest.mark.parametrize("task", ["reach-3dof", "reach-2dof"])
+def test_idle_penalty_costs_holds_and_pushes_against_limits_only(task: str) -> None:
+    plain = _make(task, "state", "discrete", reward="progress")
+    env = _make(task, "state", "discrete", reward="progress", idle_penalty=0.5)
+    n = env.unwrapped.cfg.n_joints
+    for e in (plain, env):
+        e.reset(seed=3)
+    # action 3*j + 1 holds joint j; moving joint 0 down (action 0) changes the pose
+    assert env.step(1)[1] == pytest.approx(plain.step(1)[1] - 0.5) == pytest.approx(-0.5)
+    moved_plain, moved = plain.step(0)[1], env.step(0)[1]
+    assert moved == pytest.approx(moved_plain) and moved != pytest.approx(-0.5)
+    # drive the last joint to its upper limit, then push once more
+    low, high = env.unwrapped.cfg.joint_limits[n - 1]
+    for _ in range(int(np.ceil((high - low) / env.unwrapped.cfg.joint_step)) + 1):
+        _, _, terminated, _, info = env.step(3 * (n - 1) + 2)
+        assert not terminated, "seed 3 reaches no target on the way"
+    assert info["joint_angles"][n - 1] == pytest.approx(high)
+    assert env.step(3 * (n - 1) + 2)[1] == pytest.approx(-0.5)
+
+
+@pytest.mark.parametrize("name", ["step_cost", "idle_penalty"])
+def test_reward_terms_are_refused_when_negative(name: str) -> None:
+    with pytest.raises(ValueError, match=f"{name}: must be >= 0"):
+        _make("reach-3dof", "state", "discrete", **{name: -0.1})
+
+
+def test_step_cost_is_taken_from_every_step() -> None:
+    plain = _make("reach-3dof", "state", "discrete", reward="progress")
+    env = _make("reach-3dof", "state", "discrete", reward="progress", step_cost=0.2, idle_penalty=0.5)
+    for e in (plain, env):
+        e.reset(seed=3)
+    assert env.step(0)[1] == pytest.approx(plain.step(0)[1] - 0.2)  # a move
+    assert env.step(1)[1] == pytest.approx(-0.7)  # a hold: step cost and idle penalty
+
+
 def test_episode_is_the_same_in_every_obs_mode() -> None:
     a = _make("reach-3dof", "pixels", "discrete")
     b = _make("reach-3dof", "state", "discrete")
