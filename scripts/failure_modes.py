@@ -1,8 +1,8 @@
 """How a trained run's greedy policy fails on reach-3dof (figures in BENCHMARKS.md).
 
-    python scripts/failure_modes.py RUN_DIR [--episodes 50] [--seed 0]
+    python scripts/failure_modes.py RUN_DIR [--checkpoint PATH] [--episodes 50] [--seed 0]
 
-Runs the latest checkpoint greedily in the run's training domain on the episode seeds of
+Runs the latest (or the given) checkpoint greedily in the run's training domain on the episode seeds of
 ``reach eval --seed S`` and sorts each failed episode by what its last 10 actions do:
 
 - ``stuck``: one action repeated while the joints do not move (a hold, or a push against a
@@ -43,12 +43,14 @@ def classify(actions: list[object], angles: list[np.ndarray]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path)
+    parser.add_argument("--checkpoint", type=Path, default=None)
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     config = json.loads((args.run / "config.json").read_text(encoding="utf-8"))
     env = make_env(config["task"], **env_kwargs_from(config, config["domain"]))
-    agent = agent_for(str(args.run), str(args.run / "checkpoints" / "latest.pt"), config, env)
+    checkpoint = args.checkpoint or args.run / "checkpoints" / "latest.pt"
+    agent = agent_for(str(args.run), str(checkpoint), config, env)
     modes: Counter[str] = Counter()
     near = 0
     for episode_seed in episode_seeds(args.seed, args.episodes):
