@@ -4,6 +4,7 @@ worker is killed mid-run resumed to the same results as a clean run."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -164,7 +165,31 @@ def ray_cluster(tmp_path_factory: pytest.TempPathFactory) -> str:
     start += ["--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={temp}"]
     subprocess.run(start, check=True, capture_output=True, timeout=180)
     yield f"127.0.0.1:{port}"
-    subprocess.run([ray_bin, "stop", "--force"], capture_output=True, timeout=120)
+    _stop_cluster(temp)
+
+
+def _stop_cluster(temp: Path) -> None:
+    """Stop the processes of the cluster started with ``--temp-dir=temp``, and only those.
+
+    ``ray stop`` would stop every Ray on the machine, a user's running sweep included.
+    """
+    import psutil
+
+    heads = []
+    for proc in psutil.process_iter(["cmdline"]):
+        try:
+            if any(str(temp) in arg for arg in proc.info["cmdline"] or []):
+                heads.append(proc)
+        except psutil.Error:
+            continue
+    procs = {p.pid: p for head in heads for p in [head, *head.children(recursive=True)]}
+    for proc in procs.values():
+        with contextlib.suppress(psutil.Error):
+            proc.terminate()
+    _, alive = psutil.wait_procs(list(procs.values()), timeout=15)
+    for proc in alive:
+        with contextlib.suppress(psutil.Error):
+            proc.kill()
 
 
 def test_a_killed_trial_is_retried_and_matches_a_clean_run(
