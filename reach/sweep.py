@@ -561,7 +561,7 @@ def run_sweep(cfg: SweepConfig) -> dict[str, Any]:
     )
     if failed:
         raise SweepError(
-            f"{len(failed)} trial(s) failed after {spec.max_retries} retries: {', '.join(failed)} "
+            f"{len(failed)} trial(s) failed (up to {spec.max_retries} retries each): {', '.join(failed)} "
             f"(see DIR/<trial>/trial.log); run the sweep again to retry them"
         )
     return outcome
