@@ -43,12 +43,10 @@ from reach.agents.replay import ReplayBuffer
 from reach.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
 from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
 from reach.sim import get_task, make_env
-from reach.sim.task import ArmTaskConfig
+from reach.sim.task import ARM_REWARD_TERMS, ArmTaskConfig
 from reach.sim.vector import get_env_states, make_vector_env, set_env_states
 from reach.vision.domains import check_domain
 
-ARM_REWARD_TERMS = ("step_cost", "idle_penalty")
-"""Reward options of the arm tasks that ``reach train`` passes to the env when set."""
 AGENT_KEYS = (
     "task",
     "agent",
@@ -130,8 +128,9 @@ class TrainConfig:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
         if self.keep_checkpoints < 0 or self.sample_frames < 0:
             raise ValueError("keep_checkpoints and sample_frames must be >= 0")
+        arm = isinstance(get_task(self.task).config, ArmTaskConfig)
         for name in ARM_REWARD_TERMS:
-            if getattr(self, name) is not None and not isinstance(get_task(self.task).config, ArmTaskConfig):
+            if getattr(self, name) is not None and not arm:
                 raise ValueError(f"{name}: only for the arm tasks, not {self.task!r}")
         pick_device(self.device)
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()

@@ -17,6 +17,8 @@ PROGRESS_SCALE = 10.0
 """``progress`` reward per metre the fingertip moves towards the target."""
 OBS_MODES: tuple[str, ...] = ("pixels", "state")
 ACTION_MODES: tuple[str, ...] = ("discrete", "continuous")
+ARM_REWARD_TERMS: tuple[str, ...] = ("step_cost", "idle_penalty")
+"""Optional reward terms of :class:`ArmTaskConfig` (0 in the presets)."""
 
 
 @dataclass(frozen=True)
@@ -80,7 +82,7 @@ class ArmTaskConfig:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
         if self.max_steps < 1:
             raise ValueError(f"max_steps: must be at least 1, got {self.max_steps}")
-        for name in ("step_cost", "idle_penalty"):
+        for name in ARM_REWARD_TERMS:
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if self.reward not in ("dense", "progress", "sparse"):
