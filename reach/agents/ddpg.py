@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.encoders import is_image_space, make_encoder, soft_update
+from reach.agents.encoders import adam, is_image_space, make_encoder, soft_update
 from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
 
@@ -163,9 +163,9 @@ class DDPG:
         self.actor = Actor(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic = Critic(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.encoder_opt = torch.optim.Adam(self.encoder.parameters(), lr=cfg.learning_rate)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.learning_rate)
+        self.encoder_opt = adam(self.encoder.parameters(), lr=cfg.learning_rate)
+        self.actor_opt = adam(self.actor.parameters(), lr=cfg.learning_rate)
+        self.critic_opt = adam(self.critic.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng(seed)
         self.torch_gen = torch.Generator().manual_seed(seed)
         self.step = 0

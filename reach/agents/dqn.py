@@ -12,7 +12,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.encoders import is_image_space, make_encoder, soft_update
+from reach.agents.encoders import adam, is_image_space, make_encoder, soft_update
 from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
 
@@ -150,7 +150,7 @@ class DQN:
         torch.manual_seed(seed)
         self.q = QNetwork(obs_space, self.n_actions, cfg.hidden, cfg.dueling, cfg.channels).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
-        self.optimizer = torch.optim.Adam(self.q.parameters(), lr=cfg.learning_rate)
+        self.optimizer = adam(self.q.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng(seed)
         self.torch_gen = torch.Generator().manual_seed(seed)
         self.images = is_image_space(obs_space)
@@ -166,12 +166,17 @@ class DQN:
     @torch.no_grad()
     def act(self, obs: np.ndarray, eval_mode: bool = False) -> np.ndarray:
         """Actions for a batch of observations: greedy, or epsilon-greedy when training."""
-        q = self.q(torch.as_tensor(obs, device=self.device))
-        actions = q.argmax(dim=1).cpu().numpy()
-        if not eval_mode:
-            explore = self.rng.random(len(actions)) < self.epsilon()
-            actions = np.where(explore, self.rng.integers(self.n_actions, size=len(actions)), actions)
-        return actions.astype(np.int64)
+        n = len(obs)
+        if eval_mode:
+            return self._greedy(obs)
+        explore = self.rng.random(n) < self.epsilon()
+        random_actions = self.rng.integers(self.n_actions, size=n)
+        if explore.all():  # no network pass when every action is random (same draws, same actions)
+            return random_actions.astype(np.int64)
+        return np.where(explore, random_actions, self._greedy(obs)).astype(np.int64)
+
+    def _greedy(self, obs: np.ndarray) -> np.ndarray:
+        return self.q(torch.as_tensor(obs, device=self.device)).argmax(dim=1).cpu().numpy().astype(np.int64)
 
     def update(self, batch: Batch) -> dict[str, float]:
         """One gradient step on an n-step batch; returns the loss and value statistics."""

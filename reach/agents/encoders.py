@@ -107,5 +107,17 @@ def make_encoder(space: gym.spaces.Space, channels: tuple[int, int, int] = (16, 
 @torch.no_grad()
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     """Polyak averaging: ``target = (1 - tau) * target + tau * source`` (tau 1: hard copy)."""
-    for t, s in zip(target.parameters(), source.parameters(), strict=True):
-        t.lerp_(s, tau)
+    targets, sources = list(target.parameters()), list(source.parameters())
+    if len(targets) != len(sources):
+        raise ValueError(f"soft_update: {len(targets)} target parameters for {len(sources)} source ones")
+    torch._foreach_lerp_(targets, sources, tau)  # one call for all tensors: no per-tensor dispatch
+
+
+def adam(params, lr: float) -> torch.optim.Adam:
+    """Adam with the fused kernel (CPU and CUDA): one pass over all parameters per step.
+
+    The default single-tensor Adam dispatches about ten small ops per parameter tensor;
+    on a CPU it cost more than the backward pass of our networks (5x slower, measured on a
+    small conv net).
+    """
+    return torch.optim.Adam(params, lr=lr, fused=True)
