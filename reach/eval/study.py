@@ -1,9 +1,10 @@
 """``reach study``: Zhang et al. 2015 reproduced and extended, in one command.
 
-1. DQN trained on ``synthetic`` images; evaluated on ``synthetic``, ``sim``, ``realistic``
+1. DQN (the paper's learner; ``--agent ddpg`` for DDPG on continuous actions) trained on
+   ``synthetic`` images; evaluated on ``synthetic``, ``sim``, ``realistic``
    and synthetic-from-readings inside ``realistic`` (``readings:realistic``): the paper's
    failure on real images and its fix.
-2. DQN trained on ``randomized`` (domain randomisation); evaluated on ``randomized``,
+2. The same agent trained on ``randomized`` (domain randomisation); evaluated on ``randomized``,
    ``sim``, ``realistic``, ``dim-room`` and ``moved-camera``.
 3. The report over every evaluation, and recordings of the worst realistic episodes.
 
@@ -16,7 +17,9 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
+from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
@@ -31,11 +34,15 @@ ARMS: dict[str, tuple[str, str]] = {
 
 @dataclass(frozen=True)
 class StudyConfig:
-    """Train DQN on synthetic and on randomized images, evaluate both across domains on the
-    same episode seeds, and write the report and worst-episode recordings."""
+    """Train DQN (or DDPG) on synthetic and on randomized images, evaluate both across
+    domains on the same episode seeds, and write the report and worst-episode recordings."""
 
     out: Path
     """Study folder (run directories, eval JSONs, report/, recordings)."""
+    agent: Literal["dqn", "ddpg"] = "dqn"
+    """Learner of both arms: dqn (Zhang et al.'s, discrete actions) or ddpg (continuous
+    actions; on this task it learns from pixels where DQN stays at a constant action's
+    level, see BENCHMARKS.md)."""
     steps: int = 150_000
     """Training steps per run."""
     seeds: tuple[int, ...] = (0,)
@@ -47,24 +54,30 @@ class StudyConfig:
     progress: bool = True
     """Show progress bars."""
     dqn: DQNConfig = field(default_factory=DQNConfig)
-    """DQN hyperparameters of every run."""
+    """DQN hyperparameters of every run (``--agent dqn``)."""
+    ddpg: DDPGConfig = field(default_factory=DDPGConfig)
+    """DDPG hyperparameters of every run (``--agent ddpg``)."""
 
 
 def run_study(cfg: StudyConfig) -> list[Path]:
     """Run every arm and seed; returns the eval JSON paths."""
     if not cfg.seeds or cfg.steps < 1 or cfg.episodes < 1:
         raise ValueError("seeds, steps and episodes must be given and positive")
+    if cfg.agent not in ("dqn", "ddpg"):
+        raise ValueError(f"unknown agent {cfg.agent!r}; valid: ddpg, dqn")
+    name = cfg.agent.upper()
     cfg.out.mkdir(parents=True, exist_ok=True)
     evals = []
     for arm, (domain, eval_domains) in ARMS.items():
         for seed in cfg.seeds:
-            run = cfg.out / f"dqn-{arm}-s{seed}"
+            run = cfg.out / f"{cfg.agent}-{arm}-s{seed}"
             if not trained_to(run, cfg.steps):
                 resume = (run / "checkpoints" / "latest.pt").is_file()
-                print(f"== training DQN on {domain}, seed {seed}" + (" (resuming)" if resume else ""))
+                print(f"== training {name} on {domain}, seed {seed}" + (" (resuming)" if resume else ""))
                 train(
                     TrainConfig(
                         out=run,
+                        agent=cfg.agent,
                         domain=domain,
                         steps=cfg.steps,
                         seed=seed,
@@ -75,11 +88,12 @@ def run_study(cfg: StudyConfig) -> list[Path]:
                         checkpoint_every=max(1, cfg.steps // 10),
                         progress=cfg.progress,
                         dqn=cfg.dqn,
+                        ddpg=cfg.ddpg,
                     )
                 )
-            eval_json = cfg.out / f"eval-{arm}-s{seed}.json"
+            eval_json = cfg.out / f"eval-{run.name}.json"
             if not eval_json.is_file():
-                print(f"== evaluating dqn-{arm}-s{seed} on {eval_domains}")
+                print(f"== evaluating {run.name} on {eval_domains}")
                 evaluate_run(
                     EvalConfig(
                         run=run,
