@@ -1,49 +1,42 @@
-"""The study runs end to end on tiny sizes and reuses finished work when started again."""
+"""The study runs end to end on tiny sizes, with either agent, and reuses finished work
+when started again."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+import pytest
+
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
 from reach.eval.study import StudyConfig, run_study
 
 
-def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path) -> None:
+@pytest.mark.parametrize("agent", ["dqn", "ddpg"])
+def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path, agent: str) -> None:
+    small = {"learning_starts": 20, "buffer_size": 200, "batch_size": 8}
     cfg = StudyConfig(
         out=tmp_path / "study",
+        agent=agent,
         steps=60,
         episodes=2,
         workers=1,
         progress=False,
-        dqn=DQNConfig(learning_starts=20, buffer_size=200, batch_size=8),
+        dqn=DQNConfig(**small),
+        ddpg=DDPGConfig(**small),
     )
     evals = run_study(cfg)
-    assert [p.name for p in evals] == ["eval-dqn-synthetic-s0.json", "eval-dqn-randomized-s0.json"]
+    assert [p.name for p in evals] == [f"eval-{agent}-synthetic-s0.json", f"eval-{agent}-randomized-s0.json"]
+    config = json.loads((cfg.out / f"{agent}-synthetic-s0" / "config.json").read_text())
+    assert config["agent"] == agent
+    assert config[agent]["batch_size"] == 8
     syn = json.loads(evals[0].read_text())
     assert list(syn["domains"]) == ["synthetic", "sim", "realistic", "readings:realistic"]
     assert "realistic" in json.loads(evals[1].read_text())["domains"]
     assert (cfg.out / "report" / "report.html").is_file()
     stamp = evals[0].stat().st_mtime_ns
-    ckpt = (cfg.out / "dqn-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns
+    ckpt = (cfg.out / f"{agent}-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns
     run_study(cfg)  # everything finished: nothing retrained or re-evaluated
     assert evals[0].stat().st_mtime_ns == stamp
-    assert (cfg.out / "dqn-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns == ckpt
-
-
-def test_tiny_study_with_ddpg(tmp_path: Path) -> None:
-    cfg = StudyConfig(
-        out=tmp_path / "study",
-        agent="ddpg",
-        steps=40,
-        episodes=2,
-        workers=1,
-        progress=False,
-        ddpg=DDPGConfig(learning_starts=20, buffer_size=200, batch_size=8),
-    )
-    evals = run_study(cfg)
-    assert [p.name for p in evals] == ["eval-ddpg-synthetic-s0.json", "eval-ddpg-randomized-s0.json"]
-    config = json.loads((cfg.out / "ddpg-synthetic-s0" / "config.json").read_text())
-    assert config["agent"] == "ddpg"
-    assert config["ddpg"]["batch_size"] == 8
+    assert (cfg.out / f"{agent}-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns == ckpt
