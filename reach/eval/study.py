@@ -49,6 +49,8 @@ class StudyConfig:
     """Training seeds (one run per arm and seed)."""
     episodes: int = 100
     """Evaluation episodes per domain."""
+    train_eval_episodes: int = 20
+    """Held-out episodes of each of the five evaluations during a run's training."""
     workers: int = 2
     """Evaluation worker processes."""
     progress: bool = True
@@ -61,8 +63,8 @@ class StudyConfig:
 
 def run_study(cfg: StudyConfig) -> list[Path]:
     """Run every arm and seed; returns the eval JSON paths."""
-    if not cfg.seeds or cfg.steps < 1 or cfg.episodes < 1:
-        raise ValueError("seeds, steps and episodes must be given and positive")
+    if not cfg.seeds or min(cfg.steps, cfg.episodes, cfg.train_eval_episodes) < 1:
+        raise ValueError("seeds, steps, episodes and train_eval_episodes must be given and positive")
     if cfg.agent not in ("dqn", "ddpg"):
         raise ValueError(f"unknown agent {cfg.agent!r}; valid: ddpg, dqn")
     name = cfg.agent.upper()
@@ -84,7 +86,7 @@ def run_study(cfg: StudyConfig) -> list[Path]:
                         reward="progress",
                         resume=resume,
                         eval_every=max(1, cfg.steps // 5),
-                        eval_episodes=20,
+                        eval_episodes=cfg.train_eval_episodes,
                         checkpoint_every=max(1, cfg.steps // 10),
                         progress=cfg.progress,
                         dqn=cfg.dqn,

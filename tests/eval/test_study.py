@@ -21,6 +21,7 @@ def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path, agent: str) -
         agent=agent,
         steps=60,
         episodes=2,
+        train_eval_episodes=1,
         workers=1,
         progress=False,
         dqn=DQNConfig(**small),
@@ -40,3 +41,19 @@ def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path, agent: str) -
     run_study(cfg)  # everything finished: nothing retrained or re-evaluated
     assert evals[0].stat().st_mtime_ns == stamp
     assert (cfg.out / f"{agent}-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns == ckpt
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"steps": 0}, "positive"),
+        ({"train_eval_episodes": 0}, "positive"),
+        ({"agent": "ppo"}, "unknown agent"),
+    ],
+)
+def test_bad_study_settings_are_refused_before_anything_is_written(
+    tmp_path: Path, change: dict, message: str
+) -> None:
+    with pytest.raises(ValueError, match=message):
+        run_study(StudyConfig(out=tmp_path / "study", progress=False, **change))
+    assert not (tmp_path / "study").exists()
