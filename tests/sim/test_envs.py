@@ -190,6 +190,8 @@ def test_renderer_is_lazy_and_pickles_without_context() -> None:
     ],
 )
 @pytest.mark.parametrize("task", ["reach-3dof", "dmc-reacher-easy"])
+# gymnasium.make warns about an unknown render_mode before our env refuses it
+@pytest.mark.filterwarnings("ignore:.*render_mode='ansi'.*:UserWarning")
 def test_bad_arguments_are_refused_clearly(task: str, kwargs: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         make_env(task, **kwargs)
