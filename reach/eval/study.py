@@ -40,9 +40,7 @@ class StudyConfig:
     out: Path
     """Study folder (run directories, eval JSONs, report/, recordings)."""
     agent: Literal["dqn", "ddpg"] = "dqn"
-    """Learner of both arms: dqn (Zhang et al.'s, discrete actions) or ddpg (continuous
-    actions; on this task it learns from pixels where DQN stays at a constant action's
-    level, see BENCHMARKS.md)."""
+    """Learner of both arms: dqn (the paper's, discrete) or ddpg (continuous; learns better here)."""
     steps: int = 150_000
     """Training steps per run."""
     seeds: tuple[int, ...] = (0,)
