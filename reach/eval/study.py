@@ -63,49 +63,50 @@ def run_study(cfg: StudyConfig) -> list[Path]:
     """Run every arm and seed; returns the eval JSON paths."""
     if not cfg.seeds or min(cfg.steps, cfg.episodes, cfg.train_eval_episodes) < 1:
         raise ValueError("seeds, steps, episodes and train_eval_episodes must be given and positive")
-    if cfg.agent not in ("dqn", "ddpg"):
-        raise ValueError(f"unknown agent {cfg.agent!r}; valid: ddpg, dqn")
-    name = cfg.agent.upper()
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    evals = []
+    plan = []  # every run's training settings, checked before anything is written
     for arm, (domain, eval_domains) in ARMS.items():
         for seed in cfg.seeds:
             run = cfg.out / f"{cfg.agent}-{arm}-s{seed}"
-            if not trained_to(run, cfg.steps):
-                resume = (run / "checkpoints" / "latest.pt").is_file()
-                print(f"== training {name} on {domain}, seed {seed}" + (" (resuming)" if resume else ""))
-                train(
-                    TrainConfig(
-                        out=run,
-                        agent=cfg.agent,
-                        domain=domain,
-                        steps=cfg.steps,
-                        seed=seed,
-                        reward="progress",
-                        resume=resume,
-                        eval_every=max(1, cfg.steps // 5),
-                        eval_episodes=cfg.train_eval_episodes,
-                        checkpoint_every=max(1, cfg.steps // 10),
-                        progress=cfg.progress,
-                        dqn=cfg.dqn,
-                        ddpg=cfg.ddpg,
-                    )
+            train_cfg = TrainConfig(
+                out=run,
+                agent=cfg.agent,
+                domain=domain,
+                steps=cfg.steps,
+                seed=seed,
+                reward="progress",
+                resume=(run / "checkpoints" / "latest.pt").is_file(),
+                eval_every=max(1, cfg.steps // 5),
+                eval_episodes=cfg.train_eval_episodes,
+                checkpoint_every=max(1, cfg.steps // 10),
+                progress=cfg.progress,
+                dqn=cfg.dqn,
+                ddpg=cfg.ddpg,
+            )
+            train_cfg.validate()
+            plan.append((train_cfg, eval_domains))
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    evals = []
+    for train_cfg, eval_domains in plan:
+        run, seed = train_cfg.out, train_cfg.seed
+        if not trained_to(run, cfg.steps):
+            note = " (resuming)" if train_cfg.resume else ""
+            print(f"== training {cfg.agent.upper()} on {train_cfg.domain}, seed {seed}{note}")
+            train(train_cfg)
+        eval_json = cfg.out / f"eval-{run.name}.json"
+        if not eval_json.is_file():
+            print(f"== evaluating {run.name} on {eval_domains}")
+            evaluate_run(
+                EvalConfig(
+                    run=run,
+                    out=eval_json,
+                    domains=eval_domains,
+                    episodes=cfg.episodes,
+                    seed=seed,
+                    workers=cfg.workers,
+                    progress=cfg.progress,
                 )
-            eval_json = cfg.out / f"eval-{run.name}.json"
-            if not eval_json.is_file():
-                print(f"== evaluating {run.name} on {eval_domains}")
-                evaluate_run(
-                    EvalConfig(
-                        run=run,
-                        out=eval_json,
-                        domains=eval_domains,
-                        episodes=cfg.episodes,
-                        seed=seed,
-                        workers=cfg.workers,
-                        progress=cfg.progress,
-                    )
-                )
-            evals.append(eval_json)
+            )
+        evals.append(eval_json)
     write_report(ReportConfig(inputs=tuple(evals), out=cfg.out / "report"))
     for path in evals:
         data = json.loads(path.read_text())

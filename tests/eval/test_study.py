@@ -49,6 +49,7 @@ def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path, agent: str) -
         ({"steps": 0}, "positive"),
         ({"train_eval_episodes": 0}, "positive"),
         ({"agent": "ppo"}, "unknown agent"),
+        ({"agent": "ddpg", "ddpg": DDPGConfig(learning_rate=-1.0)}, "learning_rate"),
     ],
 )
 def test_bad_study_settings_are_refused_before_anything_is_written(
