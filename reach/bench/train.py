@@ -61,6 +61,7 @@ def _ours(cfg: BenchTrainConfig) -> dict[str, float]:
                 steps=cfg.steps,
                 seed=cfg.seed,
                 image_size=cfg.image_size,
+                num_envs=cfg.num_envs,
                 eval_every=10 * cfg.steps,
                 eval_episodes=1,
                 checkpoint_every=10 * cfg.steps,
