@@ -1,10 +1,12 @@
 """``reach bench train``: our DQN against Stable-Baselines3's DQN (``CnnPolicy``) on the
 same pixel env, image size, batch size, train frequency, buffer size and step budget, in
-one run; plus each one's replay memory."""
+one run, interleaved over ``--rounds`` (medians and every round's ratio: the machines are
+noisy); plus each one's replay memory."""
 
 from __future__ import annotations
 
 import json
+import statistics
 import tempfile
 import time
 from dataclasses import asdict, dataclass
@@ -12,7 +14,7 @@ from pathlib import Path
 
 from reach.agents.dqn import DQNConfig
 from reach.agents.replay import ReplayBuffer
-from reach.bench.common import machine
+from reach.bench.common import machine, median_of_rounds
 from reach.io import atomic_write_json
 from reach.sim import get_task
 from reach.train import TrainConfig, train
@@ -41,6 +43,8 @@ class BenchTrainConfig:
     num_envs: int = 1
     """Our envs (more than one: worker processes render while the learner updates; the
     update ratio, train_freq env steps per update, stays the same)."""
+    rounds: int = 1
+    """Interleaved rounds (ours, then SB3, in each); medians are reported."""
     json_out: Path | None = None
     """Also write the figures to this JSON file."""
 
@@ -104,21 +108,35 @@ def run(cfg: BenchTrainConfig) -> dict[str, object]:
     """Measure both and print the ratios."""
     if cfg.steps <= cfg.learning_starts or cfg.batch_size > cfg.buffer_size:
         raise ValueError("steps must exceed learning_starts, and batch_size must not exceed buffer_size")
+    if cfg.rounds < 1:
+        raise ValueError(f"rounds: must be at least 1, got {cfg.rounds}")
     try:
         import stable_baselines3  # noqa: F401
     except ImportError as exc:
         raise ValueError(f"Stable-Baselines3 is not installed ({exc}); pip install 'reach[dev]'") from exc
-    ours, sb3 = _ours(cfg), _sb3(cfg)
+    rounds: dict[str, list[float]] = {"reach": [], "sb3": []}
+    for r in range(cfg.rounds):
+        ours, sb3 = _ours(cfg), _sb3(cfg)
+        rounds["reach"].append(ours["steps_per_s"])
+        rounds["sb3"].append(sb3["steps_per_s"])
+        if cfg.rounds > 1:
+            speeds = f"reach {ours['steps_per_s']:.1f}, sb3 {sb3['steps_per_s']:.1f}"
+            print(f"  round {r + 1}: {speeds} env steps/s", flush=True)
+    med = median_of_rounds(rounds)
+    ratios = [a / b for a, b in zip(rounds["reach"], rounds["sb3"], strict=True)]
     # Our replay preallocates all of it; report both at the configured capacity.
     probe = ReplayBuffer(cfg.buffer_size, (cfg.image_size, cfg.image_size, 3), "uint8", (), "uint8")
-    ours["replay_bytes"] = float(probe.nbytes)
+    ours = {"steps_per_s": med["reach"], "replay_bytes": float(probe.nbytes)}
+    sb3 = {"steps_per_s": med["sb3"], "replay_bytes": sb3["replay_bytes"]}
     result = {
         "benchmark": "train",
         "config": asdict(cfg),
         "machine": machine(),
         "reach": ours,
         "sb3": sb3,
-        "speed_ratio": ours["steps_per_s"] / sb3["steps_per_s"],
+        "rounds_steps_per_s": rounds,
+        "speed_ratio": statistics.median(ratios),
+        "speed_ratio_rounds": ratios,
         "memory_ratio": ours["replay_bytes"] / sb3["replay_bytes"],
     }
     m = result["machine"]
@@ -134,8 +152,9 @@ def run(cfg: BenchTrainConfig) -> dict[str, object]:
             f"  {name:<6} {r['steps_per_s']:8.1f} env steps/s   replay {r['replay_bytes'] / 2**20:8.1f} MiB"
         )
     print(
-        f"  speed reach / SB3: {result['speed_ratio']:.2f}x   "
-        f"replay memory reach / SB3: {result['memory_ratio']:.2f}x"
+        f"  speed reach / SB3: {result['speed_ratio']:.2f}x (median of rounds: "
+        + ", ".join(f"{x:.2f}" for x in ratios)
+        + f")   replay memory reach / SB3: {result['memory_ratio']:.2f}x"
     )
     if cfg.json_out is not None:
         atomic_write_json(cfg.json_out, json.loads(json.dumps(result, default=str)))
