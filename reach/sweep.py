@@ -63,10 +63,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from reach.agents.ddpg import DDPGConfig
-from reach.agents.dqn import DQNConfig
 from reach.io import atomic_write_json
-from reach.train import TrainConfig, train, trained_to
+from reach.train import AGENT_CONFIGS, TrainConfig, train, trained_to
 
 DEFAULT_RETRIES = 2
 """Retries of a crashed trial (Ray's ``max_retries``) unless the sweep file says otherwise."""
@@ -230,9 +228,9 @@ def load_sweep(path: Path) -> SweepSpec:
     if missing:
         raise _fail(path, f"missing keys {missing}")
     agents = _strings(path, data, "agents")
-    bad = [a for a in agents if a not in ("dqn", "ddpg")]
+    bad = [a for a in agents if a not in AGENT_CONFIGS]
     if bad:
-        raise _fail(path, f"agents: unknown {bad}; valid: ddpg, dqn")
+        raise _fail(path, f"agents: unknown {bad}; valid: {', '.join(sorted(AGENT_CONFIGS))}")
     seeds = data["seeds"]
     if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
         raise _fail(path, f"seeds must be a non-empty list of integers >= 0, got {seeds!r}")
@@ -252,9 +250,9 @@ def load_sweep(path: Path) -> SweepSpec:
     if resources.cpus <= 0 or resources.gpu < 0:
         raise _fail(path, f"resources: cpus must be > 0 and gpu >= 0, got {resources}")
     train_table = dict(data.get("train", {}))
-    nested = {k: train_table.pop(k) for k in ("dqn", "ddpg") if k in train_table}
-    train = _overrides(path, TrainConfig, train_table, "train", _RESERVED | {"dqn", "ddpg"})
-    for key, cls in (("dqn", DQNConfig), ("ddpg", DDPGConfig)):
+    nested = {k: train_table.pop(k) for k in AGENT_CONFIGS if k in train_table}
+    train = _overrides(path, TrainConfig, train_table, "train", _RESERVED | set(AGENT_CONFIGS))
+    for key, cls in AGENT_CONFIGS.items():
         if key in nested:
             train[key] = _overrides(path, cls, nested[key], f"train.{key}", set())
     spec = SweepSpec(
@@ -301,7 +299,7 @@ def trials(spec: SweepSpec) -> list[Trial]:
 def train_config(spec: SweepSpec, trial: Trial, run: Path, resume: bool = False) -> TrainConfig:
     """The ``reach train`` configuration of one trial."""
     train = dict(spec.train)
-    agents = {k: cls(**train.pop(k, {})) for k, cls in (("dqn", DQNConfig), ("ddpg", DDPGConfig))}
+    agents = {k: cls(**train.pop(k, {})) for k, cls in AGENT_CONFIGS.items()}
     return TrainConfig(
         out=run,
         task=trial.task,

@@ -58,6 +58,8 @@ AGENT_KEYS = (
     "seed",
     "steps",
 )
+AGENT_CONFIGS: dict[str, type[DQNConfig] | type[DDPGConfig]] = {"dqn": DQNConfig, "ddpg": DDPGConfig}
+"""The agents by name, with their hyperparameter classes (``TrainConfig.dqn`` / ``.ddpg``)."""
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds from here on: held out from training resets."""
 
@@ -121,8 +123,8 @@ class TrainConfig:
         """Refuse bad values before anything is created, naming the field."""
         get_task(self.task)
         check_domain(self.domain)
-        if self.agent not in ("dqn", "ddpg"):
-            raise ValueError(f"unknown agent {self.agent!r}; valid: ddpg, dqn")
+        if self.agent not in AGENT_CONFIGS:
+            raise ValueError(f"unknown agent {self.agent!r}; valid: {', '.join(sorted(AGENT_CONFIGS))}")
         for name in ("steps", "num_envs", "eval_every", "eval_episodes", "checkpoint_every", "image_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
