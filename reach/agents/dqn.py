@@ -59,6 +59,15 @@ class DQNConfig:
     """Widths of the three conv layers (images only)."""
     shift_pad: int = 0
     """DrQ random-shift augmentation of image batches by up to this many pixels (0: off)."""
+    munchausen_alpha: float = 0.0
+    """Munchausen DQN (Vieillard et al. 2020) when above 0: the target adds
+    ``alpha * clip(tau * log pi(a|s), clip, 0)`` for the action taken and bootstraps on the
+    soft value of ``pi = softmax(Q_target / tau)`` (``double`` then has no effect). It widens
+    the gaps between the actions' values by about ``1 / (1 - alpha)``; the paper uses 0.9."""
+    munchausen_tau: float = 0.03
+    """Munchausen entropy temperature."""
+    munchausen_clip: float = -1.0
+    """Lower clip of the Munchausen term ``tau * log pi``."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
@@ -87,6 +96,12 @@ class DQNConfig:
             )
         if not 0 < self.tau <= 1:
             raise ValueError(f"dqn.tau: in (0, 1], got {self.tau}")
+        if not 0 <= self.munchausen_alpha < 1:
+            raise ValueError(f"dqn.munchausen_alpha: in [0, 1), got {self.munchausen_alpha}")
+        if not self.munchausen_tau > 0:
+            raise ValueError(f"dqn.munchausen_tau: must be positive, got {self.munchausen_tau}")
+        if not self.munchausen_clip < 0:
+            raise ValueError(f"dqn.munchausen_clip: must be negative, got {self.munchausen_clip}")
         for name in ("eps_start", "eps_end", "eps_fraction"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"dqn.{name}: in [0, 1], got {getattr(self, name)}")
@@ -191,12 +206,15 @@ class DQN:
         discount = torch.as_tensor(batch.discount, device=dev)
         with torch.no_grad():
             next_q_target = self.q_target(next_obs)
-            if self.cfg.double:
+            if self.cfg.munchausen_alpha > 0:
+                target = self._munchausen_target(obs, action, reward, discount, next_q_target)
+            elif self.cfg.double:
                 best = self.q(next_obs).argmax(dim=1, keepdim=True)
                 next_v = next_q_target.gather(1, best).squeeze(1)
+                target = reward + discount * next_v
             else:
                 next_v = next_q_target.max(dim=1).values
-            target = reward + discount * next_v
+                target = reward + discount * next_v
         q = self.q(obs).gather(1, action[:, None]).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
         self.optimizer.zero_grad(set_to_none=True)
@@ -214,6 +232,22 @@ class DQN:
             "q_mean": float(q.detach().mean()),
             "grad_norm": float(grad_norm),
         }
+
+    def _munchausen_target(
+        self,
+        obs: torch.Tensor,
+        action: torch.Tensor,
+        reward: torch.Tensor,
+        discount: torch.Tensor,
+        next_q_target: torch.Tensor,
+    ) -> torch.Tensor:
+        """Munchausen target; with n-step returns the log-policy term is the first action's."""
+        tau, alpha = self.cfg.munchausen_tau, self.cfg.munchausen_alpha
+        log_pi = F.log_softmax(self.q_target(obs) / tau, dim=1).gather(1, action[:, None]).squeeze(1)
+        bonus = alpha * (tau * log_pi).clamp(min=self.cfg.munchausen_clip, max=0.0)
+        next_log_pi = F.log_softmax(next_q_target / tau, dim=1)
+        next_v = (next_log_pi.exp() * (next_q_target - tau * next_log_pi)).sum(dim=1)
+        return reward + bonus + discount * next_v
 
     # -- checkpoints ------------------------------------------------------------------------------
     def state_dict(self) -> dict:

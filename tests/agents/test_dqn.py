@@ -1,0 +1,72 @@
+"""DQN targets computed by hand: the Munchausen term and its soft bootstrap."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from reach.agents.dqn import DQN, DQNConfig
+from reach.agents.replay import Batch
+
+
+def _agent(**overrides) -> DQN:
+    space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+    cfg = DQNConfig(batch_size=2, buffer_size=10, hidden=8, **overrides)
+    return DQN(space, gym.spaces.Discrete(3), cfg, 100, torch.device("cpu"), 0)
+
+
+def test_munchausen_target_matches_a_hand_computed_case() -> None:
+    agent = _agent(munchausen_alpha=0.9, munchausen_tau=0.5, munchausen_clip=-1.0)
+    q_obs = torch.tensor([[1.0, 0.0, 0.5], [0.0, 0.0, 0.0]])
+    q_next = torch.tensor([[2.0, 1.0, 0.0], [0.0, 3.0, 0.0]])
+    agent.q_target = lambda obs: q_obs  # the target net's values on obs (next values passed in)
+    action = torch.tensor([1, 2])
+    reward = torch.tensor([0.5, -1.0])
+    discount = torch.tensor([0.9, 0.0])
+    got = agent._munchausen_target(torch.zeros(2, 2), action, reward, discount, q_next)
+
+    def log_softmax(x: np.ndarray, tau: float) -> np.ndarray:
+        z = x / tau
+        return z - np.log(np.exp(z).sum())
+
+    tau, alpha = 0.5, 0.9
+    expected = []
+    for i in range(2):
+        lp = log_softmax(q_obs[i].numpy(), tau)[action[i]]
+        bonus = alpha * np.clip(tau * lp, -1.0, 0.0)
+        lpn = log_softmax(q_next[i].numpy(), tau)
+        soft_v = float((np.exp(lpn) * (q_next[i].numpy() - tau * lpn)).sum())
+        expected.append(reward[i].item() + bonus + discount[i].item() * soft_v)
+    # Row 0: log pi(1) = -2.2395 at tau 0.5, so tau * log pi = -1.12 is clipped to -1.
+    assert 0.5 * log_softmax(q_obs[0].numpy(), 0.5)[1] < -1.0
+    np.testing.assert_allclose(got.numpy(), expected, rtol=1e-5)
+    # Row 1 has no future (discount 0): reward plus the clipped log-policy term only.
+    assert got[1].item() == pytest.approx(-1.0 + 0.9 * 0.5 * np.log(1 / 3), rel=1e-5)
+
+
+def test_munchausen_soft_value_tends_to_the_max_as_tau_shrinks() -> None:
+    agent = _agent(munchausen_alpha=0.5, munchausen_tau=1e-4)
+    q = torch.tensor([[2.0, 1.0, 0.0]])
+    agent.q_target = lambda obs: q
+    got = agent._munchausen_target(
+        torch.zeros(1, 2), torch.tensor([0]), torch.tensor([0.0]), torch.tensor([1.0]), q
+    )
+    assert got.item() == pytest.approx(2.0, abs=1e-3)  # greedy action: log pi = 0, no penalty
+
+
+def test_munchausen_update_runs_and_bad_values_are_refused() -> None:
+    agent = _agent(munchausen_alpha=0.9)
+    batch = Batch(
+        obs=np.zeros((2, 2), np.float32),
+        action=np.array([0, 1]),
+        reward=np.array([1.0, 0.0], np.float32),
+        discount=np.array([0.9, 0.0], np.float32),
+        next_obs=np.ones((2, 2), np.float32),
+    )
+    out = agent.update(batch)
+    assert np.isfinite(out["loss"])
+    for field, value in (("munchausen_alpha", 1.0), ("munchausen_tau", 0.0), ("munchausen_clip", 0.0)):
+        with pytest.raises(ValueError, match=f"dqn.{field}"):
+            DQNConfig(**{field: value}).validate()
