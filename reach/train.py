@@ -338,6 +338,30 @@ def trained_to(run: Path, steps: int) -> bool:
     return latest.is_file() and int(load_checkpoint(latest)["step"]) >= steps
 
 
+LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {"dqn": {"munchausen_alpha": 0.0}}
+"""What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no Munchausen)."""
+
+
+def check_agent_hyperparameters(saved: dict[str, Any], current: dict[str, Any], path: Path) -> None:
+    """Refuse to resume with other agent hyperparameters than the checkpoint's.
+
+    Flags left out on the command line take today's defaults, which may differ from those
+    the run was started with; continuing silently with them would change the learner.
+    """
+    agent = current["agent"]
+    before = {**LEGACY_AGENT_VALUES.get(agent, {}), **saved.get(agent, {})}
+    diffs = [
+        f"--{agent}.{k.replace('_', '-')} was {before[k]!r}, now {v!r}"
+        for k, v in current[agent].items()
+        if k in before and before[k] != v
+    ]
+    if diffs:
+        raise CheckpointError(
+            f"checkpoint {path} was trained with other {agent} hyperparameters ({'; '.join(diffs)}); "
+            "pass the run's own values to resume it"
+        )
+
+
 def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
     """Create or reopen the run directory; refuse to overwrite a run without --resume."""
     run = RunDir(cfg.out)
@@ -348,6 +372,7 @@ def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
             raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
         state = load_checkpoint(run.latest)
         check_compatible(state["config"], cfg.to_json(), AGENT_KEYS, run.latest)
+        check_agent_hyperparameters(state["config"], cfg.to_json(), run.latest)
         return run, state
     if run.config.exists() or run.metrics.exists() or run.checkpoints.exists():
         raise FileExistsError(

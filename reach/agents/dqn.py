@@ -1,5 +1,6 @@
-"""DQN for discrete actions: double DQN, dueling head, n-step returns, target network
-(hard copies or Polyak), epsilon schedule, Huber loss, gradient clipping."""
+"""DQN for discrete actions: double DQN (or Munchausen DQN, the default), dueling head,
+n-step returns, target network (hard copies or Polyak), epsilon schedule, Huber loss,
+gradient clipping."""
 
 from __future__ import annotations
 
@@ -21,10 +22,10 @@ from reach.vision.augment import random_shift_hwc
 class DQNConfig:
     """DQN hyperparameters (every one is a ``reach train --dqn.*`` flag)."""
 
-    learning_rate: float = 2.5e-4
+    learning_rate: float = 5e-4
     """Adam step size."""
-    gamma: float = 0.95
-    """Discount (short reaching episodes: 0.95 looks about 20 steps ahead)."""
+    gamma: float = 0.99
+    """Discount (0.99 measured best of 0 to 0.99 on ``reach-3dof``: BENCHMARKS.md)."""
     batch_size: int = 32
     """Transitions per update."""
     buffer_size: int = 100_000
@@ -37,7 +38,7 @@ class DQNConfig:
     """Updates each time ``train_freq`` steps have passed."""
     n_step: int = 3
     """n-step returns."""
-    target_update_interval: int = 1_000
+    target_update_interval: int = 500
     """Env steps between target-network updates."""
     tau: float = 1.0
     """Target update weight: 1.0 copies (hard), below 1 averages (Polyak)."""
@@ -45,7 +46,7 @@ class DQNConfig:
     """Exploration at step 0."""
     eps_end: float = 0.05
     """Exploration after the schedule."""
-    eps_fraction: float = 0.2
+    eps_fraction: float = 0.1
     """Fraction of the run over which epsilon decays linearly."""
     max_grad_norm: float = 10.0
     """Gradient clipping (global norm)."""
@@ -59,11 +60,13 @@ class DQNConfig:
     """Widths of the three conv layers (images only)."""
     shift_pad: int = 0
     """DrQ random-shift augmentation of image batches by up to this many pixels (0: off)."""
-    munchausen_alpha: float = 0.0
-    """Munchausen DQN (Vieillard et al. 2020) when above 0: the target adds
+    munchausen_alpha: float = 0.9
+    """Munchausen DQN (Vieillard et al. 2020) when above 0 (0 turns it off): the target adds
     ``alpha * clip(tau * log pi(a|s), clip, 0)`` for the action taken and bootstraps on the
     soft value of ``pi = softmax(Q_target / tau)`` (``double`` then has no effect). It widens
-    the gaps between the actions' values by about ``1 / (1 - alpha)``; the paper uses 0.9."""
+    the gaps between the actions' values by about ``1 / (1 - alpha)``; the paper uses 0.9.
+    On ``reach-3dof`` from the state vector it reached 84% at 200k steps on 2 seeds against
+    66% without it (BENCHMARKS.md, "Munchausen DQN")."""
     munchausen_tau: float = 0.03
     """Munchausen entropy temperature."""
     munchausen_clip: float = -1.0
@@ -137,7 +140,7 @@ class QNetwork(nn.Module):
 
 
 class DQN:
-    """Double, dueling, n-step DQN.
+    """Dueling, n-step DQN with Munchausen targets (the default) or double-DQN targets.
 
     Args:
         obs_space: single-env observation space (uint8 images or flat vectors).

@@ -56,6 +56,7 @@ def _ours(cfg: BenchTrainConfig) -> dict[str, float]:
         buffer_size=cfg.buffer_size,
         learning_starts=cfg.learning_starts,
         n_step=1,
+        munchausen_alpha=0.0,  # double DQN, as measured since 2026-12-14 (SB3 has no Munchausen)
     )
     with tempfile.TemporaryDirectory() as tmp:
         out = train(

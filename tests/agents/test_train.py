@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -19,7 +21,7 @@ from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import DQN, DQNConfig
 from reach.checkpoint import CheckpointError, load_checkpoint
 from reach.cli import main
-from reach.train import TrainConfig, make_agent, train
+from reach.train import TrainConfig, check_agent_hyperparameters, make_agent, train
 
 TINY_DQN = DQNConfig(learning_starts=50, buffer_size=600, batch_size=16, target_update_interval=50)
 TINY_DDPG = DDPGConfig(learning_starts=50, buffer_size=600, batch_size=16, feature_dim=16, hidden=32)
@@ -174,12 +176,28 @@ def test_existing_run_is_not_overwritten(tmp_path: Path, capsys: pytest.CaptureF
     assert (cfg.out / "metrics.jsonl").read_bytes() == stamp
 
 
+def test_resume_refuses_other_agent_hyperparameters_and_reads_old_runs_as_they_ran() -> None:
+    current = {"agent": "dqn", "dqn": {"gamma": 0.99, "munchausen_alpha": 0.9}}
+    check_agent_hyperparameters({"dqn": {"gamma": 0.99, "munchausen_alpha": 0.9}}, current, Path("c"))
+    with pytest.raises(CheckpointError, match=re.escape("--dqn.gamma was 0.95, now 0.99")):
+        check_agent_hyperparameters({"dqn": {"gamma": 0.95, "munchausen_alpha": 0.9}}, current, Path("c"))
+    # A run saved before Munchausen existed trained without it.
+    legacy = {"dqn": {"gamma": 0.99}}
+    with pytest.raises(CheckpointError, match=re.escape("--dqn.munchausen-alpha was 0.0, now 0.9")):
+        check_agent_hyperparameters(legacy, current, Path("c"))
+    off = {"agent": "dqn", "dqn": {"gamma": 0.99, "munchausen_alpha": 0.0}}
+    check_agent_hyperparameters(legacy, off, Path("c"))
+
+
 def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
     cfg = _cfg(tmp_path, steps=80)
     train(cfg)
     latest = cfg.out / "checkpoints" / "latest.pt"
     with pytest.raises(CheckpointError, match="agent: checkpoint 'dqn', now 'ddpg'"):
         train(_cfg(tmp_path, "ddpg", steps=80, resume=True))
+    other = dataclasses.replace(TINY_DQN, gamma=0.5)
+    with pytest.raises(CheckpointError, match=re.escape("--dqn.gamma was 0.99, now 0.5")):
+        train(_cfg(tmp_path, steps=80, resume=True, dqn=other))
     latest.write_bytes(latest.read_bytes()[:1000])
     with pytest.raises(CheckpointError, match="corrupt"):
         train(_cfg(tmp_path, steps=80, resume=True))
