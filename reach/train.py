@@ -371,8 +371,9 @@ def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
         if not run.latest.exists():
             raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
         state = load_checkpoint(run.latest)
-        check_compatible(state["config"], cfg.to_json(), AGENT_KEYS, run.latest)
-        check_agent_hyperparameters(state["config"], cfg.to_json(), run.latest)
+        current = cfg.to_json()
+        check_compatible(state["config"], current, AGENT_KEYS, run.latest)
+        check_agent_hyperparameters(state["config"], current, run.latest)
         return run, state
     if run.config.exists() or run.metrics.exists() or run.checkpoints.exists():
         raise FileExistsError(

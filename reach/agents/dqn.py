@@ -211,12 +211,12 @@ class DQN:
             next_q_target = self.q_target(next_obs)
             if self.cfg.munchausen_alpha > 0:
                 target = self._munchausen_target(obs, action, reward, discount, next_q_target)
-            elif self.cfg.double:
-                best = self.q(next_obs).argmax(dim=1, keepdim=True)
-                next_v = next_q_target.gather(1, best).squeeze(1)
-                target = reward + discount * next_v
             else:
-                next_v = next_q_target.max(dim=1).values
+                if self.cfg.double:
+                    best = self.q(next_obs).argmax(dim=1, keepdim=True)
+                    next_v = next_q_target.gather(1, best).squeeze(1)
+                else:
+                    next_v = next_q_target.max(dim=1).values
                 target = reward + discount * next_v
         q = self.q(obs).gather(1, action[:, None]).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
