@@ -338,8 +338,11 @@ def trained_to(run: Path, steps: int) -> bool:
     return latest.is_file() and int(load_checkpoint(latest)["step"]) >= steps
 
 
-LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {"dqn": {"munchausen_alpha": 0.0}}
-"""What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no Munchausen)."""
+LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
+    "dqn": {"munchausen_alpha": 0.0, "encoder": "conv", "feature_dim": 0}
+}
+"""What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no
+Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk)."""
 
 
 def check_agent_hyperparameters(saved: dict[str, Any], current: dict[str, Any], path: Path) -> None:

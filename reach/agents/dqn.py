@@ -1,6 +1,7 @@
 """DQN for discrete actions: double DQN (or Munchausen DQN, the default), dueling head,
 n-step returns, target network (hard copies or Polyak), epsilon schedule, Huber loss,
-gradient clipping."""
+gradient clipping; images through the keypoint encoder (the default) or the flattened conv
+encoder, optionally with DrQ-v2's LayerNorm trunk."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.encoders import adam, is_image_space, make_encoder, soft_update
+from reach.agents.encoders import IMAGE_ENCODERS, adam, is_image_space, make_encoder, soft_update
 from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
 
@@ -56,6 +57,14 @@ class DQNConfig:
     """Dueling head: value plus mean-centred advantages."""
     hidden: int = 256
     """Units of the head's hidden layer."""
+    encoder: str = "keypoints"
+    """Image encoder: ``keypoints`` (two conv layers and a spatial soft-argmax: each
+    channel's expected x and y; :class:`reach.agents.encoders.KeypointEncoder`) or ``conv``
+    (three conv layers, flattened). On ``reach-3dof`` from 64x64 pixels the keypoints gave
+    50% greedy success at 120k steps where the conv encoder gave 6-14% (BENCHMARKS.md)."""
+    feature_dim: int = 0
+    """DrQ-v2's trunk (Linear to this size, LayerNorm, tanh) between the encoder and the head
+    when above 0 (0: the encoder feeds the head directly)."""
     channels: tuple[int, int, int] = (16, 32, 32)
     """Widths of the three conv layers (images only)."""
     shift_pad: int = 0
@@ -89,6 +98,10 @@ class DQNConfig:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
+        if self.encoder not in IMAGE_ENCODERS:
+            raise ValueError(f"dqn.encoder: one of {', '.join(IMAGE_ENCODERS)}, got {self.encoder!r}")
+        if self.feature_dim < 0:
+            raise ValueError(f"dqn.feature_dim: must be >= 0 (0: no trunk), got {self.feature_dim}")
         if self.shift_pad < 0:
             raise ValueError(f"dqn.shift_pad: must be >= 0, got {self.shift_pad}")
         if self.learning_starts < 0:
@@ -122,17 +135,23 @@ class QNetwork(nn.Module):
         hidden: int,
         dueling: bool,
         channels: tuple[int, int, int],
+        feature_dim: int = 0,
+        encoder: str = "conv",
     ) -> None:
         super().__init__()
-        self.encoder = make_encoder(obs_space, channels)
+        self.encoder = make_encoder(obs_space, channels, encoder)
         d = self.encoder.out_dim
+        self.trunk = nn.Identity()
+        if feature_dim > 0:
+            self.trunk = nn.Sequential(nn.Linear(d, feature_dim), nn.LayerNorm(feature_dim), nn.Tanh())
+            d = feature_dim
         self.dueling = dueling
         self.advantage = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
         self.value = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, 1)) if dueling else None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Q-values ``(B, n_actions)``."""
-        h = self.encoder(obs)
+        h = self.trunk(self.encoder(obs))
         adv = self.advantage(h)
         if self.value is None:
             return adv
@@ -166,7 +185,9 @@ class DQN:
         self.cfg, self.device, self.total_steps = cfg, device, max(1, total_steps)
         self.n_actions = int(action_space.n)
         torch.manual_seed(seed)
-        self.q = QNetwork(obs_space, self.n_actions, cfg.hidden, cfg.dueling, cfg.channels).to(device)
+        self.q = QNetwork(
+            obs_space, self.n_actions, cfg.hidden, cfg.dueling, cfg.channels, cfg.feature_dim, cfg.encoder
+        ).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         self.optimizer = adam(self.q.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng(seed)

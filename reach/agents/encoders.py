@@ -82,6 +82,56 @@ class ConvEncoder(nn.Module):
         return self.net(obs.permute(0, 3, 1, 2).float().div_(255.0))
 
 
+class SpatialSoftmax(nn.Module):
+    """Feature maps ``(B, C, H, W)`` to each channel's expected image coordinates ``(B, 2C)``
+    (y then x, in [-1, 1]) under a softmax over its positions (Levine et al. 2016)."""
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        """Soft-argmax keypoints of every channel."""
+        b, c, h, w = features.shape
+        p = torch.softmax(features.flatten(2), dim=-1).view(b, c, h, w)
+        ys = torch.linspace(-1.0, 1.0, h, device=features.device)
+        xs = torch.linspace(-1.0, 1.0, w, device=features.device)
+        return torch.cat([(p.sum(3) * ys).sum(2), (p.sum(2) * xs).sum(2)], dim=1)
+
+
+class KeypointEncoder(nn.Module):
+    """uint8 ``(B, H, W, C)`` images to soft-argmax keypoints: the same 8x8 stride-4 stem as
+    :class:`ConvEncoder`, a 3x3 stride-1 layer, then :class:`SpatialSoftmax`.
+
+    A reaching policy needs where the fingertip and the target are, to a pixel or two. The
+    flattened conv features must learn positions from scratch through a linear layer; the
+    soft-argmax hands the head coordinates at sub-pixel precision. Learning fingertip and
+    target positions from 64x64 ``reach-3dof`` frames by regression (6,000 updates, batch
+    32, held-out episodes) gave a fingertip error of 0.066 m against 0.118 m for
+    :class:`ConvEncoder` at the same cost per update (BENCHMARKS.md, "Keypoint encoder").
+    Uses ``channels[0]`` and ``channels[1]``; the keypoint layer gives ``2 * channels[1]``
+    features.
+    """
+
+    def __init__(
+        self, obs_shape: tuple[int, int, int], channels: tuple[int, int, int] = (16, 32, 32)
+    ) -> None:
+        super().__init__()
+        h, w, c = obs_shape
+        if len(channels) != 3 or min(channels) < 1:
+            raise ValueError(f"channels: three positive widths, got {channels}")
+        c1, c2 = channels[0], channels[1]
+        self.net = nn.Sequential(nn.Conv2d(c, c1, 8, stride=4), nn.ReLU(), nn.Conv2d(c1, c2, 3, stride=1))
+        self.keypoints = SpatialSoftmax()
+        try:
+            with torch.no_grad():
+                self.out_dim = int(self.keypoints(self.net(torch.zeros(1, c, h, w))).shape[1])
+        except RuntimeError:
+            raise ValueError(
+                f"images of {h}x{w} are too small for the keypoint encoder (20x20 at least)"
+            ) from None
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Keypoints of a batch of uint8 HWC images."""
+        return self.keypoints(self.net(obs.permute(0, 3, 1, 2).float().div_(255.0)))
+
+
 class MLPEncoder(nn.Module):
     """Vector observations to features."""
 
@@ -95,10 +145,19 @@ class MLPEncoder(nn.Module):
         return self.net(obs.float())
 
 
-def make_encoder(space: gym.spaces.Space, channels: tuple[int, int, int] = (16, 32, 32)) -> nn.Module:
-    """A conv encoder for uint8 images, an MLP for flat vectors; anything else is refused."""
+IMAGE_ENCODERS: tuple[str, ...] = ("conv", "keypoints")
+
+
+def make_encoder(
+    space: gym.spaces.Space, channels: tuple[int, int, int] = (16, 32, 32), image_encoder: str = "conv"
+) -> nn.Module:
+    """An image encoder for uint8 images (``conv``: :class:`ConvEncoder`, ``keypoints``:
+    :class:`KeypointEncoder`), an MLP for flat vectors; anything else is refused."""
+    if image_encoder not in IMAGE_ENCODERS:
+        raise ValueError(f"image encoder: one of {', '.join(IMAGE_ENCODERS)}, got {image_encoder!r}")
     if is_image_space(space):
-        return ConvEncoder(tuple(space.shape), channels)
+        cls = KeypointEncoder if image_encoder == "keypoints" else ConvEncoder
+        return cls(tuple(space.shape), channels)
     if isinstance(space, gym.spaces.Box) and len(space.shape) == 1:
         return MLPEncoder(space.shape[0])
     raise ValueError(f"observation space {space} is neither uint8 (H, W, C) images nor a flat vector")

@@ -1,0 +1,78 @@
+"""How fast an image encoder learns where the fingertip and the target are (BENCHMARKS.md).
+
+    python scripts/encoder_probe.py [--encoders conv,keypoints] [--updates 6000] [--domain sim]
+
+A supervised diagnostic, not RL: 300 ``reach-3dof`` episodes of uniform random actions
+(seeds 0-299, up to 100 steps each) give 64x64 frames labelled with the fingertip and
+target xy. Each encoder, with the DQN head's shape (a 256-unit hidden layer) and 4
+outputs, regresses those 4 numbers (MSE, Adam 5e-4, batch 32, 2 torch threads); the mean
+Euclidean error in metres on the last 15% of the frames (held-out episodes) is printed
+every 1,000 updates. A Q-network has to learn the same positions from a far noisier signal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+import reach  # noqa: F401  (registers the envs)
+from reach.agents.encoders import adam, make_encoder
+from reach.sim import get_task
+
+
+def frames(domain: str, episodes: int = 300) -> tuple[torch.Tensor, torch.Tensor]:
+    """Frames of random-action episodes and their (fingertip xy, target xy) labels."""
+    env = gym.make(get_task("reach-3dof").gym_id, obs_mode="pixels", domain=domain)
+    rng = np.random.default_rng(0)
+    xs, ys = [], []
+    for ep in range(episodes):
+        obs, info = env.reset(seed=ep)
+        for _ in range(100):
+            xs.append(obs)
+            ys.append(np.concatenate([info["fingertip"][:2], info["target"][:2]]))
+            obs, _, terminated, truncated, info = env.step(int(rng.integers(9)))
+            if terminated or truncated:
+                break
+    env.close()
+    return torch.as_tensor(np.array(xs)), torch.as_tensor(np.array(ys, dtype=np.float32))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--encoders", default="conv,keypoints")
+    parser.add_argument("--updates", type=int, default=6000)
+    parser.add_argument("--domain", default="sim")
+    args = parser.parse_args()
+    torch.set_num_threads(2)
+    x, y = frames(args.domain)
+    n_train = int(len(x) * 0.85)
+    print(f"{len(x)} frames, {n_train} for training")
+    for name in args.encoders.split(","):
+        torch.manual_seed(0)
+        enc = make_encoder(gym.spaces.Box(0, 255, (64, 64, 3), np.uint8), (16, 32, 32), name)
+        model = nn.Sequential(enc, nn.Linear(enc.out_dim, 256), nn.ReLU(), nn.Linear(256, 4))
+        opt = adam(model.parameters(), 5e-4)
+        start = time.perf_counter()
+        for it in range(1, args.updates + 1):
+            idx = torch.randint(n_train, (32,))
+            loss = nn.functional.mse_loss(model(x[idx]), y[idx])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            if it % 1000 == 0:
+                with torch.no_grad():
+                    err = (model(x[n_train:]) - y[n_train:]).view(-1, 2, 2).norm(dim=2).mean(0)
+                print(
+                    f"{name:<10} {it:>6} updates {time.perf_counter() - start:6.1f} s   "
+                    f"held-out error: fingertip {err[0]:.3f} m, target {err[1]:.3f} m",
+                    flush=True,
+                )
+
+
+if __name__ == "__main__":
+    main()
