@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from typing import Literal
 
 import gymnasium as gym
 import numpy as np
@@ -57,11 +58,11 @@ class DQNConfig:
     """Dueling head: value plus mean-centred advantages."""
     hidden: int = 256
     """Units of the head's hidden layer."""
-    encoder: str = "keypoints"
+    encoder: Literal["keypoints", "conv"] = "keypoints"
     """Image encoder: ``keypoints`` (two conv layers and a spatial soft-argmax: each
-    channel's expected x and y; :class:`reach.agents.encoders.KeypointEncoder`) or ``conv``
-    (three conv layers, flattened). On ``reach-3dof`` from 64x64 pixels the keypoints gave
-    50% greedy success at 120k steps where the conv encoder gave 6-14% (BENCHMARKS.md)."""
+    channel's expected x and y) or ``conv`` (three conv layers, flattened). On
+    ``reach-3dof`` from 64x64 pixels the keypoints gave 50% greedy success at 120k steps
+    where the conv encoder gave 6-14% (BENCHMARKS.md)."""
     feature_dim: int = 0
     """DrQ-v2's trunk (Linear to this size, LayerNorm, tanh) between the encoder and the head
     when above 0 (0: the encoder feeds the head directly)."""
