@@ -52,6 +52,8 @@ def is_image_space(space: gym.spaces.Space) -> bool:
 class ConvEncoder(nn.Module):
     """uint8 ``(B, H, W, C)`` images to features: /255 here, nowhere earlier."""
 
+    name, min_size = "conv", 36
+
     def __init__(
         self, obs_shape: tuple[int, int, int], channels: tuple[int, int, int] = (16, 32, 32)
     ) -> None:
@@ -59,8 +61,20 @@ class ConvEncoder(nn.Module):
         h, w, c = obs_shape
         if len(channels) != 3 or min(channels) < 1:
             raise ValueError(f"channels: three positive widths, got {channels}")
+        self.net = self._layers(c, channels)
+        try:
+            with torch.no_grad():
+                self.out_dim = int(self.net(torch.zeros(1, c, h, w)).shape[1])
+        except RuntimeError:
+            raise ValueError(
+                f"images of {h}x{w} are too small for the {self.name} encoder "
+                f"({self.min_size}x{self.min_size} at least)"
+            ) from None
+
+    @staticmethod
+    def _layers(c: int, channels: tuple[int, int, int]) -> nn.Sequential:
         c1, c2, c3 = channels
-        self.net = nn.Sequential(
+        return nn.Sequential(
             nn.Conv2d(c, c1, 8, stride=4),
             nn.ReLU(),
             nn.Conv2d(c1, c2, 4, stride=2),
@@ -69,13 +83,6 @@ class ConvEncoder(nn.Module):
             nn.ReLU(),
             nn.Flatten(),
         )
-        try:
-            with torch.no_grad():
-                self.out_dim = int(self.net(torch.zeros(1, c, h, w)).shape[1])
-        except RuntimeError:
-            raise ValueError(
-                f"images of {h}x{w} are too small for the conv encoder (36x36 at least)"
-            ) from None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Encode a batch of uint8 HWC images."""
@@ -95,7 +102,7 @@ class SpatialSoftmax(nn.Module):
         return torch.cat([(p.sum(3) * ys).sum(2), (p.sum(2) * xs).sum(2)], dim=1)
 
 
-class KeypointEncoder(nn.Module):
+class KeypointEncoder(ConvEncoder):
     """uint8 ``(B, H, W, C)`` images to soft-argmax keypoints: the same 8x8 stride-4 stem as
     :class:`ConvEncoder`, a 3x3 stride-1 layer, then :class:`SpatialSoftmax`.
 
@@ -109,27 +116,14 @@ class KeypointEncoder(nn.Module):
     features.
     """
 
-    def __init__(
-        self, obs_shape: tuple[int, int, int], channels: tuple[int, int, int] = (16, 32, 32)
-    ) -> None:
-        super().__init__()
-        h, w, c = obs_shape
-        if len(channels) != 3 or min(channels) < 1:
-            raise ValueError(f"channels: three positive widths, got {channels}")
-        c1, c2 = channels[0], channels[1]
-        self.net = nn.Sequential(nn.Conv2d(c, c1, 8, stride=4), nn.ReLU(), nn.Conv2d(c1, c2, 3, stride=1))
-        self.keypoints = SpatialSoftmax()
-        try:
-            with torch.no_grad():
-                self.out_dim = int(self.keypoints(self.net(torch.zeros(1, c, h, w))).shape[1])
-        except RuntimeError:
-            raise ValueError(
-                f"images of {h}x{w} are too small for the keypoint encoder (20x20 at least)"
-            ) from None
+    name, min_size = "keypoint", 20
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Keypoints of a batch of uint8 HWC images."""
-        return self.keypoints(self.net(obs.permute(0, 3, 1, 2).float().div_(255.0)))
+    @staticmethod
+    def _layers(c: int, channels: tuple[int, int, int]) -> nn.Sequential:
+        c1, c2 = channels[0], channels[1]
+        return nn.Sequential(
+            nn.Conv2d(c, c1, 8, stride=4), nn.ReLU(), nn.Conv2d(c1, c2, 3, stride=1), SpatialSoftmax()
+        )
 
 
 class MLPEncoder(nn.Module):
