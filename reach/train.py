@@ -345,6 +345,13 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
 Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk)."""
 
 
+def saved_agent_values(saved: dict[str, Any], agent: str) -> dict[str, Any]:
+    """A run's agent hyperparameters as it trained with them: its ``config.json`` section,
+    with the fields it predates filled in from :data:`LEGACY_AGENT_VALUES` (not from today's
+    defaults, which would build another network than the one in its checkpoints)."""
+    return {**LEGACY_AGENT_VALUES.get(agent, {}), **saved.get(agent, {})}
+
+
 def check_agent_hyperparameters(saved: dict[str, Any], current: dict[str, Any], path: Path) -> None:
     """Refuse to resume with other agent hyperparameters than the checkpoint's.
 
@@ -352,7 +359,7 @@ def check_agent_hyperparameters(saved: dict[str, Any], current: dict[str, Any], 
     the run was started with; continuing silently with them would change the learner.
     """
     agent = current["agent"]
-    before = {**LEGACY_AGENT_VALUES.get(agent, {}), **saved.get(agent, {})}
+    before = saved_agent_values(saved, agent)
     diffs = [
         f"--{agent}.{k.replace('_', '-')} was {before[k]!r}, now {v!r}"
         for k, v in current[agent].items()

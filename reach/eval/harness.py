@@ -78,17 +78,23 @@ def agent_for(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) -
 
         from reach.agents.ddpg import DDPG, DDPGConfig
         from reach.agents.dqn import DQN, DQNConfig
+        from reach.train import saved_agent_values
 
         torch.set_num_threads(1)
         state = load_checkpoint(Path(checkpoint))
-        if config["agent"] == "dqn":
-            cfg = DQNConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config["dqn"].items()})
-            agent = DQN(env.observation_space, env.action_space, cfg, config["steps"], torch.device("cpu"), 0)
-        else:
-            cfg = DDPGConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config["ddpg"].items()})
-            agent = DDPG(
-                env.observation_space, env.action_space, cfg, config["steps"], torch.device("cpu"), 0
-            )
+        name = config["agent"]
+        values = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in saved_agent_values(config, name).items()
+        }
+        cls, cfg_cls = (DQN, DQNConfig) if name == "dqn" else (DDPG, DDPGConfig)
+        agent = cls(
+            env.observation_space,
+            env.action_space,
+            cfg_cls(**values),
+            config["steps"],
+            torch.device("cpu"),
+            0,
+        )
         agent.load_state_dict(state["agent_state"])
         _AGENTS[key] = agent
     return _AGENTS[key]

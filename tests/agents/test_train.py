@@ -319,3 +319,23 @@ def test_resume_without_exact_state_falls_back_to_a_refill(
     train(_cfg(tmp_path, steps=80))
     train(_cfg(tmp_path, steps=80, resume=True, exact_resume=True))
     assert "resuming with an empty replay memory" in capsys.readouterr().out
+
+
+def test_a_run_saved_before_the_keypoint_encoder_still_loads(tmp_path: Path) -> None:
+    """config.json of a run from before ``encoder`` existed: evaluation builds the conv net
+    it trained, not today's default (which would not fit its checkpoint)."""
+    from reach.eval.harness import agent_for
+    from reach.sim import make_env
+
+    cfg = _cfg(tmp_path, steps=80, dqn=dataclasses.replace(TINY_DQN, encoder="conv"))
+    train(cfg)
+    path = cfg.out / "config.json"
+    saved = json.loads(path.read_text())
+    for key in ("encoder", "feature_dim"):
+        del saved["dqn"][key]
+    env = make_env("reach-3dof", obs_mode="pixels", image_size=40)
+    agent = agent_for(str(cfg.out), str(cfg.out / "checkpoints" / "latest.pt"), saved, env)
+    assert type(agent.q.encoder).__name__ == "ConvEncoder"
+    obs, _ = env.reset(seed=0)
+    assert agent.act(obs[None], eval_mode=True).shape == (1,)
+    env.close()
