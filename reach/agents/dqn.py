@@ -136,8 +136,8 @@ class QNetwork(nn.Module):
         hidden: int,
         dueling: bool,
         channels: tuple[int, int, int],
-        feature_dim: int = 0,
-        encoder: str = "conv",
+        feature_dim: int,
+        encoder: str,
     ) -> None:
         super().__init__()
         self.encoder = make_encoder(obs_space, channels, encoder)
