@@ -1,9 +1,11 @@
 """How fast an image encoder learns where the fingertip and the target are (BENCHMARKS.md).
 
     python scripts/encoder_probe.py [--encoders conv,keypoints] [--updates 6000] [--domain sim]
+        [--episodes 300]
 
 A supervised diagnostic, not RL: 300 ``reach-3dof`` episodes of uniform random actions
-(seeds 0-299, up to 100 steps each) give 64x64 frames labelled with the fingertip and
+(seeds 0-299, up to 100 steps each; ``--episodes`` for more, which under ``randomized``
+also means more appearances) give 64x64 frames labelled with the fingertip and
 target xy. Each encoder, with the DQN head's shape (a 256-unit hidden layer) and 4
 outputs, regresses those 4 numbers (MSE, Adam 5e-4, batch 32, 2 torch threads); the mean
 Euclidean error in metres on the last 15% of the frames (held-out episodes) is printed
@@ -47,9 +49,10 @@ def main() -> None:
     parser.add_argument("--encoders", default="conv,keypoints")
     parser.add_argument("--updates", type=int, default=6000)
     parser.add_argument("--domain", default="sim")
+    parser.add_argument("--episodes", type=int, default=300)
     args = parser.parse_args()
     torch.set_num_threads(2)
-    x, y = frames(args.domain)
+    x, y = frames(args.domain, args.episodes)
     n_train = int(len(x) * 0.85)
     print(f"{len(x)} frames, {n_train} for training")
     for name in args.encoders.split(","):
