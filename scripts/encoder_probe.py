@@ -51,6 +51,8 @@ def main() -> None:
     parser.add_argument("--domain", default="sim")
     parser.add_argument("--episodes", type=int, default=300)
     args = parser.parse_args()
+    if args.episodes < 2 or args.updates < 1:
+        parser.error("--episodes must be at least 2 (the last 15% are held out) and --updates at least 1")
     torch.set_num_threads(2)
     x, y = frames(args.domain, args.episodes)
     n_train = int(len(x) * 0.85)

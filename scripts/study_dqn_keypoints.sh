@@ -19,11 +19,17 @@ newest() { ls -v "$1"/checkpoints/step_*.pt | tail -1; }
 for arm in synthetic sim randomized; do
     for seed in 0 1 2; do
         run=$runs/dqn-kp-$arm-s$seed
+        if [ -d "$run" ] && [ ! -e "$run/.trained-20min" ]; then
+            # a run cut off inside its 20 minutes: resuming it would give it more wall clock
+            echo "$run: its 20 minutes of training did not finish; move it away to train it again" >&2
+            exit 1
+        fi
         if [ ! -d "$run" ]; then
             # exit 124 is the 20-minute limit, the expected way out
             timeout 1200 reach train --task reach-3dof --agent dqn --domain $arm --reward progress \
                 --steps 360000 --eval-every 60000 --eval-episodes 50 --checkpoint-every 10000 \
                 --keep-checkpoints 100 --seed $seed --dqn.encoder keypoints --out "$run" || [ $? -eq 124 ]
+            touch "$run/.trained-20min"
         fi
         ck=$(newest "$run")
         k=$(basename "$ck" .pt); k=${k#step_}
