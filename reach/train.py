@@ -305,6 +305,19 @@ def _save(
     write_recording(run)
 
 
+def aux_labels(info: dict[str, Any]) -> np.ndarray:
+    """Labels of the auxiliary localization loss from a vector env's ``info``: fingertip xy
+    and target xy per env, ``(num_envs, 4)`` float32."""
+    try:
+        parts = [np.asarray(info[key], dtype=np.float32)[:, :2] for key in ("fingertip", "target")]
+    except KeyError as exc:
+        raise ValueError(
+            f"dqn.aux_weight: the env's info has no {exc.args[0]!r}; the auxiliary localization "
+            "loss needs the arm tasks' fingertip and target positions"
+        ) from None
+    return np.concatenate(parts, axis=1)
+
+
 def _exact_state(
     replay: ReplayBuffer, envs: gym.vector.VectorEnv, obs: np.ndarray, loop: dict[str, Any]
 ) -> dict[str, np.ndarray]:
@@ -339,7 +352,7 @@ def trained_to(run: Path, steps: int) -> bool:
 
 
 LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
-    "dqn": {"munchausen_alpha": 0.0, "encoder": "conv", "feature_dim": 0}
+    "dqn": {"munchausen_alpha": 0.0, "encoder": "conv", "feature_dim": 0, "aux_weight": 0.0}
 }
 """What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no
 Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk)."""
@@ -422,14 +435,17 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         num_envs=cfg.num_envs,
         n_step=acfg.n_step,
         gamma=acfg.gamma,
+        aux_dim=agent.aux_dim if isinstance(agent, DQN) else 0,
     )
+    labelled = replay.aux_dim > 0
     print(
         f"reach train: {cfg.agent} on {cfg.task}/{cfg.domain}, {cfg.steps} steps, {cfg.num_envs} env(s), "
         f"device {agent.device}, {threads} torch thread(s); replay {replay.capacity} frames = "
         f"{replay.nbytes / 2**20:.1f} MiB" + (f"; resuming at step {step}" if state else "")
     )
     # Resets are seeded from (seed, step): a resumed run starts its envs deterministically.
-    obs, _ = envs.reset(seed=cfg.seed * 1_000_003 + step)
+    obs, reset_info = envs.reset(seed=cfg.seed * 1_000_003 + step)
+    obs_aux = aux_labels(reset_info) if labelled else None
     rng = np.random.default_rng(cfg.seed)
     autoreset = np.zeros(cfg.num_envs, dtype=np.bool_)
     ep_return = np.zeros(cfg.num_envs)
@@ -439,6 +455,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         loop = exact["loop"]
         set_env_states(envs, loop["envs"])
         obs = exact["loop/obs"]
+        if labelled:
+            obs_aux = exact["loop/obs_aux"]
         replay.load_state_arrays(exact)
         rng.bit_generator.state = loop["rng"]
         torch.set_rng_state(torch.from_numpy(exact["loop/torch_rng"]))
@@ -479,7 +497,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             else:
                 next_obs, reward, terminated, truncated, info = envs.step(actions)
             valid = ~autoreset
-            replay.add(obs, actions, reward, next_obs, terminated, truncated, valid=valid)
+            next_aux = aux_labels(info) if labelled else None
+            replay.add(obs, actions, reward, next_obs, terminated, truncated, valid, obs_aux, next_aux)
             ep_return += np.where(valid, reward, 0.0)
             done = valid & (terminated | truncated)
             for e in np.flatnonzero(done):
@@ -503,7 +522,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 if ok:
                     (run.samples / f"step_{step}.png").write_bytes(png.tobytes())
             autoreset = terminated | truncated
-            obs = next_obs
+            obs, obs_aux = next_obs, next_aux
             step += cfg.num_envs
             bar.update(cfg.num_envs)
             if step >= next_eval or step >= cfg.steps:
@@ -527,6 +546,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                         "rng": rng.bit_generator.state,
                     }
                     extra = _exact_state(replay, envs, obs, loop)
+                    if labelled:
+                        extra["loop/obs_aux"] = obs_aux
                 _save(run, cfg, agent, step, episodes, cfg.keep_checkpoints, extra)
                 next_ckpt += cfg.checkpoint_every
                 paused += time.perf_counter() - pause_start

@@ -19,6 +19,9 @@ from reach.agents.encoders import IMAGE_ENCODERS, adam, is_image_space, make_enc
 from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
 
+AUX_DIM = 4
+"""Labels of the auxiliary localization loss: fingertip x, y and target x, y (metres)."""
+
 
 @dataclass(frozen=True)
 class DQNConfig:
@@ -81,6 +84,13 @@ class DQNConfig:
     """Munchausen entropy temperature."""
     munchausen_clip: float = -1.0
     """Lower clip of the Munchausen term ``tau * log pi``."""
+    aux_weight: float = 0.0
+    """Auxiliary localization loss (images only; 0: off): a head on the encoder's features
+    (256 hidden units, as the Q head) regresses the fingertip and target xy that the
+    simulator reports in ``info``, and ``aux_weight`` times its mean squared error (in m^2)
+    is added to the TD loss. Privileged labels at training time only: acting and
+    evaluation use the images alone. Needs an env whose ``info`` carries ``fingertip`` and
+    ``target`` (the arm tasks)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
@@ -122,6 +132,8 @@ class DQNConfig:
         for name in ("eps_start", "eps_end", "eps_fraction"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"dqn.{name}: in [0, 1], got {getattr(self, name)}")
+        if not self.aux_weight >= 0:
+            raise ValueError(f"dqn.aux_weight: must be >= 0 (0: off), got {self.aux_weight}")
         if not self.max_grad_norm > 0:
             raise ValueError(f"dqn.max_grad_norm: must be positive, got {self.max_grad_norm}")
 
@@ -138,6 +150,7 @@ class QNetwork(nn.Module):
         channels: tuple[int, int, int],
         feature_dim: int,
         encoder: str,
+        aux_dim: int = 0,
     ) -> None:
         super().__init__()
         self.encoder = make_encoder(obs_space, channels, encoder)
@@ -149,10 +162,18 @@ class QNetwork(nn.Module):
         self.dueling = dueling
         self.advantage = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
         self.value = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, 1)) if dueling else None
+        self.aux = None  # the auxiliary localization head, on the encoder's features
+        if aux_dim:
+            e = self.encoder.out_dim
+            self.aux = nn.Sequential(nn.Linear(e, hidden), nn.ReLU(), nn.Linear(hidden, aux_dim))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Q-values ``(B, n_actions)``."""
-        h = self.trunk(self.encoder(obs))
+        return self.head(self.encoder(obs))
+
+    def head(self, features: torch.Tensor) -> torch.Tensor:
+        """Q-values from the encoder's features."""
+        h = self.trunk(features)
         adv = self.advantage(h)
         if self.value is None:
             return adv
@@ -186,14 +207,24 @@ class DQN:
         self.cfg, self.device, self.total_steps = cfg, device, max(1, total_steps)
         self.n_actions = int(action_space.n)
         torch.manual_seed(seed)
+        self.images = is_image_space(obs_space)
+        if cfg.aux_weight > 0 and not self.images:
+            raise ValueError("dqn.aux_weight: the auxiliary localization loss is for image observations")
+        self.aux_dim = AUX_DIM if cfg.aux_weight > 0 else 0
         self.q = QNetwork(
-            obs_space, self.n_actions, cfg.hidden, cfg.dueling, cfg.channels, cfg.feature_dim, cfg.encoder
+            obs_space,
+            self.n_actions,
+            cfg.hidden,
+            cfg.dueling,
+            cfg.channels,
+            cfg.feature_dim,
+            cfg.encoder,
+            self.aux_dim,
         ).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         self.optimizer = adam(self.q.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng(seed)
         self.torch_gen = torch.Generator().manual_seed(seed)
-        self.images = is_image_space(obs_space)
         self.step = 0
         self.updates = 0
         self._last_target_step = 0
@@ -240,8 +271,16 @@ class DQN:
                 else:
                     next_v = next_q_target.max(dim=1).values
                 target = reward + discount * next_v
-        q = self.q(obs).gather(1, action[:, None]).squeeze(1)
-        loss = F.smooth_l1_loss(q, target)
+        features = self.q.encoder(obs)
+        q = self.q.head(features).gather(1, action[:, None]).squeeze(1)
+        td_loss = loss = F.smooth_l1_loss(q, target)
+        stats = {}
+        if self.aux_dim:
+            if batch.aux is None:
+                raise ValueError("dqn.aux_weight > 0 needs batches with labels (a replay with aux_dim)")
+            aux_loss = F.mse_loss(self.q.aux(features), torch.as_tensor(batch.aux, device=dev))
+            loss = loss + self.cfg.aux_weight * aux_loss
+            stats["aux_mse"] = float(aux_loss.detach())
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         grad_norm = nn.utils.clip_grad_norm_(self.q.parameters(), self.cfg.max_grad_norm)
@@ -253,9 +292,10 @@ class DQN:
             soft_update(self.q_target, self.q, 1.0)
             self._last_target_step = self.step
         return {
-            "loss": float(loss.detach()),
+            "loss": float(td_loss.detach()),
             "q_mean": float(q.detach().mean()),
             "grad_norm": float(grad_norm),
+            **stats,
         }
 
     def _munchausen_target(

@@ -35,6 +35,9 @@ class Batch:
     """``(B,)`` float32: ``gamma^k`` for the k steps summed, 0 where the episode terminated."""
     next_obs: np.ndarray
     """``(B, *obs_shape)``: the observation to bootstrap from."""
+    aux: np.ndarray | None = None
+    """``(B, aux_dim)`` float32 labels of ``obs`` (e.g. the simulator's fingertip and target
+    positions) when the buffer keeps them, else None."""
 
 
 OBS_ONLY, STEP, TERMINATED, TRUNCATED = 0, 1, 2, 3
@@ -53,6 +56,9 @@ class ReplayBuffer:
         n_step: transitions span up to this many steps.
         gamma: discount of the n-step sums.
         frame_stack: observations stacked on the last axis at sample time (1: none).
+        aux_dim: float32 labels kept per frame (0: none), returned as ``Batch.aux`` for the
+            sampled observations: training targets that only a simulator knows, such as
+            positions for an auxiliary loss.
     """
 
     def __init__(
@@ -66,11 +72,14 @@ class ReplayBuffer:
         n_step: int = 1,
         gamma: float = 0.99,
         frame_stack: int = 1,
+        aux_dim: int = 0,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         if n_step < 1 or frame_stack < 1:
             raise ValueError("n_step and frame_stack must be at least 1")
+        if aux_dim < 0:
+            raise ValueError(f"aux_dim must be >= 0, got {aux_dim}")
         seg = capacity // num_envs
         if seg < n_step + 2:
             raise ValueError(f"capacity {capacity} is too small for {num_envs} envs and n_step {n_step}")
@@ -78,6 +87,8 @@ class ReplayBuffer:
         self.n_step, self.gamma, self.frame_stack = n_step, gamma, frame_stack
         self.obs_shape = tuple(obs_shape)
         self.obs = np.zeros((self.capacity, *obs_shape), dtype=obs_dtype)
+        self.aux_dim = aux_dim
+        self.aux = np.zeros((self.capacity, aux_dim), dtype=np.float32) if aux_dim else None
         self.action = np.zeros((self.capacity, *action_shape), dtype=action_dtype)
         self.reward = np.zeros(self.capacity, dtype=np.float32)
         # What left each slot: OBS_ONLY (a final or the newest frame), STEP (the episode went
@@ -95,11 +106,12 @@ class ReplayBuffer:
     @property
     def nbytes(self) -> int:
         """Bytes held by the preallocated arrays."""
-        arrays = (self.obs, self.action, self.reward, self.kind, self.episode)
-        return int(sum(a.nbytes for a in arrays))
+        return int(sum(getattr(self, name).nbytes for name in self._arrays))
 
     # -- exact resume -------------------------------------------------------------------------
-    _ARRAYS = ("obs", "action", "reward", "kind", "episode")
+    @property
+    def _arrays(self) -> tuple[str, ...]:
+        return ("obs", "action", "reward", "kind", "episode") + (("aux",) if self.aux_dim else ())
 
     def _written_rows(self, written: np.ndarray) -> np.ndarray:
         """Slots holding data: each env's segment fills from its start before it wraps."""
@@ -110,7 +122,7 @@ class ReplayBuffer:
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The written slots and the write positions as plain arrays (for an ``.npz``)."""
         rows = self._written_rows(self.written)
-        out = {f"replay/{name}": getattr(self, name)[rows] for name in self._ARRAYS}
+        out = {f"replay/{name}": getattr(self, name)[rows] for name in self._arrays}
         out["replay/written"] = self.written.copy()
         out["replay/cursor"] = self.cursor.copy()
         out["replay/current_episode"] = self._current_episode.copy()
@@ -128,8 +140,10 @@ class ReplayBuffer:
                 f"this buffer is {self.capacity} x {self.num_envs}"
             )
         rows = self._written_rows(written)
-        for name in self._ARRAYS:
+        for name in self._arrays:
             target = getattr(self, name)
+            if f"replay/{name}" not in arrays:
+                raise ValueError(f"replay state: no {name} array (saved by a buffer without it)")
             values = arrays[f"replay/{name}"]
             if values.shape[1:] != target.shape[1:] or values.dtype != target.dtype:
                 raise ValueError(f"replay state: {name} has shape/dtype {values.shape}/{values.dtype}")
@@ -160,13 +174,18 @@ class ReplayBuffer:
         terminated: np.ndarray,
         truncated: np.ndarray,
         valid: np.ndarray | None = None,
+        aux: np.ndarray | None = None,
+        next_aux: np.ndarray | None = None,
     ) -> None:
         """Record one step of every env (arrays with a leading ``num_envs`` axis).
 
         ``next_obs`` is the observation the action led to: for an episode that just ended,
         its *final* observation (not the reset one). ``valid`` masks out envs whose step was
-        a vector env's autoreset (no transition happened there).
+        a vector env's autoreset (no transition happened there). ``aux`` and ``next_aux`` are
+        the labels of ``obs`` and ``next_obs``, required when the buffer has ``aux_dim``.
         """
+        if self.aux_dim and (aux is None or next_aux is None):
+            raise ValueError(f"this replay keeps {self.aux_dim} labels per frame: pass aux and next_aux")
         for e in range(self.num_envs):
             if valid is not None and not valid[e]:
                 continue
@@ -174,18 +193,20 @@ class ReplayBuffer:
                 self._current_episode[e] = self._next_episode
                 self._next_episode += 1
                 t = self._advance(e)
-                self._write_obs(t, obs[e], e)
+                self._write_obs(t, obs[e], e, None if aux is None else aux[e])
             t = int(self.cursor[e])
             self.action[t] = action[e]
             self.reward[t] = reward[e]
             self.kind[t] = TERMINATED if terminated[e] else TRUNCATED if truncated[e] else STEP
-            self._write_obs(self._advance(e), next_obs[e], e)
+            self._write_obs(self._advance(e), next_obs[e], e, None if next_aux is None else next_aux[e])
             if terminated[e] or truncated[e]:
                 self._current_episode[e] = -1
             self.steps_added += 1
 
-    def _write_obs(self, t: int, obs: np.ndarray, env: int) -> None:
+    def _write_obs(self, t: int, obs: np.ndarray, env: int, aux: np.ndarray | None) -> None:
         self.obs[t] = obs
+        if self.aux is not None:
+            self.aux[t] = aux
         self.kind[t] = OBS_ONLY
         self.episode[t] = self._current_episode[env]
 
@@ -260,6 +281,7 @@ class ReplayBuffer:
             reward=reward.astype(np.float32),
             discount=discount.astype(np.float32),
             next_obs=self._stacked(last),
+            aux=None if self.aux is None else self.aux[start],
         )
 
     def _stacked(self, slots: np.ndarray) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -70,3 +72,30 @@ def test_munchausen_update_runs_and_bad_values_are_refused() -> None:
     for field, value in (("munchausen_alpha", 1.0), ("munchausen_tau", 0.0), ("munchausen_clip", 0.0)):
         with pytest.raises(ValueError, match=f"dqn.{field}"):
             DQNConfig(**{field: value}).validate()
+
+
+def test_auxiliary_localization_loss_learns_its_labels_and_is_refused_without_images() -> None:
+    space = gym.spaces.Box(0, 255, shape=(24, 24, 3), dtype=np.uint8)
+    cfg = DQNConfig(batch_size=8, buffer_size=10, hidden=16, channels=(4, 8, 8), aux_weight=1.0)
+    agent = DQN(space, gym.spaces.Discrete(3), cfg, 100, torch.device("cpu"), 0)
+    rng = np.random.default_rng(0)
+    obs = rng.integers(0, 256, (8, 24, 24, 3), dtype=np.uint8)
+    batch = Batch(
+        obs=obs,
+        action=rng.integers(3, size=8),
+        reward=np.zeros(8, np.float32),
+        discount=np.zeros(8, np.float32),
+        next_obs=obs,
+        aux=rng.uniform(-0.5, 0.5, (8, 4)).astype(np.float32),
+    )
+    first = agent.update(batch)["aux_mse"]
+    for _ in range(150):
+        last = agent.update(batch)["aux_mse"]
+    assert last < 0.2 * first, (first, last)
+    assert agent.act(obs[:1], eval_mode=True).shape == (1,), "acting needs no labels"
+    with pytest.raises(ValueError, match="needs batches with labels"):
+        agent.update(dataclasses.replace(batch, aux=None))
+    with pytest.raises(ValueError, match="for image observations"):
+        _agent(aux_weight=1.0)
+    with pytest.raises(ValueError, match=r"dqn\.aux_weight"):
+        DQNConfig(aux_weight=-1.0).validate()

@@ -156,3 +156,36 @@ def test_state_arrays_round_trip(fill: int) -> None:
     assert np.array_equal(a.obs, b.obs) and np.array_equal(a.reward, b.reward)
     with pytest.raises(ValueError, match="capacity"):
         _buf(capacity=32, num_envs=2).load_state_arrays(arrays)
+
+
+def test_labels_follow_their_frames_across_episode_ends_and_resume() -> None:
+    """aux labels (here: the frame's value and its negative) stay with their frame: through
+    an autoreset step that adds nothing (valid False), the ring and a state round trip."""
+
+    def lab(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([x, -x], axis=1).astype(np.float32)
+
+    buf = ReplayBuffer(40, (1,), np.float32, (), np.int64, num_envs=2, n_step=2, gamma=0.5, aux_dim=2)
+    obs = np.array([[0.0], [100.0]])
+    valid = np.array([True, True])
+    for i in range(60):
+        nxt = obs + 1
+        end = np.array([i % 5 == 4, i % 7 == 6])
+        buf.add(obs, np.array([0, 1]), np.zeros(2), nxt, end, np.zeros(2, bool), valid, lab(obs), lab(nxt))
+        # an ended env's next step is its autoreset: a new first frame, no transition
+        obs, valid = np.where(end[:, None], nxt + 1000, nxt), ~end
+    b = buf._gather(np.flatnonzero(buf._valid_starts()))
+    assert b.aux is not None and len(b.aux) > 20
+    assert np.array_equal(b.aux, lab(b.obs)), "every sampled frame has its own labels"
+    copy = ReplayBuffer(40, (1,), np.float32, (), np.int64, num_envs=2, n_step=2, gamma=0.5, aux_dim=2)
+    copy.load_state_arrays(buf.state_arrays())
+    a, c = buf.sample(16, np.random.default_rng(3)), copy.sample(16, np.random.default_rng(3))
+    assert np.array_equal(a.aux, c.aux) and np.array_equal(a.obs, c.obs)
+    assert buf.nbytes - _buf(capacity=40, num_envs=2).nbytes == 40 * 2 * 4
+    with pytest.raises(ValueError, match="pass aux and next_aux"):
+        buf.add(obs, np.array([0, 1]), np.zeros(2), obs, np.zeros(2, bool), np.zeros(2, bool))
+    unlabelled = _buf(capacity=40, num_envs=2)
+    unlabelled.add(obs, np.array([0, 1]), np.zeros(2), obs + 1, np.zeros(2, bool), np.zeros(2, bool))
+    assert unlabelled.sample(4, np.random.default_rng(0)).aux is None
+    with pytest.raises(ValueError, match="no aux array"):
+        copy.load_state_arrays(unlabelled.state_arrays())

@@ -21,7 +21,7 @@ from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import DQN, DQNConfig
 from reach.checkpoint import CheckpointError, load_checkpoint
 from reach.cli import main
-from reach.train import TrainConfig, check_agent_hyperparameters, make_agent, train
+from reach.train import TrainConfig, aux_labels, check_agent_hyperparameters, make_agent, train
 
 TINY_DQN = DQNConfig(learning_starts=50, buffer_size=600, batch_size=16, target_update_interval=50)
 TINY_DDPG = DDPGConfig(learning_starts=50, buffer_size=600, batch_size=16, feature_dim=16, hidden=32)
@@ -278,13 +278,18 @@ def _tensors(state: object) -> list[torch.Tensor]:
     return []
 
 
-@pytest.mark.parametrize(("agent", "domain", "num_envs"), [("dqn", "randomized", 1), ("ddpg", "sim", 2)])
+@pytest.mark.parametrize(
+    ("agent", "domain", "num_envs", "aux_weight"),
+    [("dqn", "randomized", 1, 0.0), ("ddpg", "sim", 2, 0.0), ("dqn", "sim", 2, 1.0)],
+)
 def test_exact_resume_matches_the_uninterrupted_run(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, agent: str, domain: str, num_envs: int
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, agent: str, domain: str, num_envs: int, aux_weight: float
 ) -> None:
     """Interrupted between checkpoints (mid-episode), resumed with --exact-resume: the same
-    metrics, evaluations and final weights as a run that was never interrupted."""
-    kw = {"agent": agent, "domain": domain, "num_envs": num_envs, "steps": 240, "eval_every": 120}
+    metrics, evaluations and final weights as a run that was never interrupted (with the
+    auxiliary loss too: its labels are part of the replay and loop state)."""
+    dqn = dataclasses.replace(TINY_DQN, aux_weight=aux_weight)
+    kw = {"agent": agent, "domain": domain, "num_envs": num_envs, "steps": 240, "eval_every": 120, "dqn": dqn}
     clean = _cfg(tmp_path / "clean", exact_resume=True, **kw)
     train(clean)
     import reach.train as train_module
@@ -311,6 +316,16 @@ def test_exact_resume_matches_the_uninterrupted_run(
     b = load_checkpoint(cut.out / "checkpoints" / "latest.pt")["agent_state"]
     assert all(torch.equal(x, y) for x, y in zip(_tensors(a), _tensors(b), strict=True))
     assert [p.name for p in (cut.out / "checkpoints").glob("exact_*.npz")] == ["exact_240.npz"]
+    if aux_weight:
+        assert any("loss/aux_mse" in m for m in _metrics_without_timing(clean.out))
+
+
+def test_auxiliary_labels_come_from_the_info_and_are_refused_without_positions() -> None:
+    info = {"fingertip": np.array([[0.1, 0.2], [0.3, 0.4]]), "target": np.array([[0.5, 0.6], [0.7, 0.8]])}
+    np.testing.assert_allclose(aux_labels(info), [[0.1, 0.2, 0.5, 0.6], [0.3, 0.4, 0.7, 0.8]])
+    assert aux_labels(info).dtype == np.float32
+    with pytest.raises(ValueError, match="has no 'fingertip'"):
+        aux_labels({"distance": np.zeros(2)})
 
 
 def test_resume_without_exact_state_falls_back_to_a_refill(
