@@ -1,7 +1,7 @@
 """How fast an image encoder learns where the fingertip and the target are (BENCHMARKS.md).
 
     python scripts/encoder_probe.py [--encoders conv,keypoints] [--updates 6000] [--domain sim]
-        [--episodes 300]
+        [--episodes 300] [--channels 16,32,32] [--jitter 0] [--channel-gain 0] [--image-size 64]
     python scripts/encoder_probe.py --run RUN_DIR [--checkpoint CK] [--domain sim] [--episodes 300]
 
 A supervised diagnostic, not RL: 300 ``reach-3dof`` episodes of uniform random actions
@@ -11,6 +11,10 @@ target xy. Each encoder, with the DQN head's shape (a 256-unit hidden layer) and
 outputs, regresses those 4 numbers (MSE, Adam 5e-4, batch 32, 2 torch threads); the mean
 Euclidean error in metres on the last 15% of the frames (held-out episodes) is printed
 every 1,000 updates. A Q-network has to learn the same positions from a far noisier signal.
+``--jitter S`` applies per-image random brightness, contrast and saturation factors in
+``[1 - S, 1 + S]`` to each training batch, and ``--channel-gain G`` a random gain in
+``[1 - G, 1 + G]`` per image and colour channel (augmentation; held-out frames are left
+as rendered).
 
 With ``--run``, nothing is trained: the auxiliary localization head of a DQN run trained
 with ``--dqn.aux-weight`` (its newest checkpoint, or ``--checkpoint``) is scored the same
@@ -33,11 +37,14 @@ from torch import nn
 import reach  # noqa: F401  (registers the envs)
 from reach.agents.encoders import adam, make_encoder
 from reach.sim import get_task
+from reach.vision.augment import color_jitter
 
 
-def frames(domain: str, episodes: int = 300, seed_base: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
+def frames(
+    domain: str, episodes: int = 300, seed_base: int = 0, image_size: int = 64
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Frames of random-action episodes and their (fingertip xy, target xy) labels."""
-    env = gym.make(get_task("reach-3dof").gym_id, obs_mode="pixels", domain=domain)
+    env = gym.make(get_task("reach-3dof").gym_id, obs_mode="pixels", domain=domain, image_size=image_size)
     rng = np.random.default_rng(0)
     xs, ys = [], []
     for ep in range(episodes):
@@ -50,6 +57,19 @@ def frames(domain: str, episodes: int = 300, seed_base: int = 0) -> tuple[torch.
                 break
     env.close()
     return torch.as_tensor(np.array(xs)), torch.as_tensor(np.array(ys, dtype=np.float32))
+
+
+def augment(images: torch.Tensor, jitter: float, gain: float) -> torch.Tensor:
+    """Colour jitter and per-channel gains on uint8 ``(B, H, W, C)`` frames (0, 0: unchanged)."""
+    if not jitter and not gain:
+        return images
+    x = images.permute(0, 3, 1, 2)
+    if jitter:
+        x = color_jitter(x, jitter, jitter, jitter)
+    if gain:
+        g = 1 + gain * (2 * torch.rand(len(x), x.shape[1], 1, 1) - 1)
+        x = (x.float() * g).round_().clamp_(0, 255).to(torch.uint8)
+    return x.permute(0, 2, 3, 1).contiguous()
 
 
 def errors(predicted: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
@@ -71,7 +91,7 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     env.close()
     if agent.q.aux is None:
         raise SystemExit(f"{run} was trained without the auxiliary loss (dqn.aux_weight 0): no head to score")
-    x, y = frames(domain, episodes, EVAL_SEED_BASE)
+    x, y = frames(domain, episodes, EVAL_SEED_BASE, config["image_size"])
     torch.set_num_threads(2)
     with torch.no_grad():
         pred = torch.cat([agent.q.aux(agent.q.encoder(chunk)) for chunk in x.split(512)])
@@ -91,11 +111,23 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=6000)
     parser.add_argument("--domain", default="sim")
     parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--channels", default="16,32,32", help="encoder widths")
+    parser.add_argument("--image-size", type=int, default=64, help="frame size (training only)")
+    parser.add_argument("--jitter", type=float, default=0.0, help="colour jitter strength, 0 to 1")
+    parser.add_argument("--channel-gain", type=float, default=0.0, help="per-channel gain range, 0 to 1")
     parser.add_argument("--run", type=Path, help="score this DQN run's auxiliary head instead of training")
     parser.add_argument("--checkpoint", type=Path, help="with --run: this checkpoint (default: latest)")
     args = parser.parse_args()
     if args.episodes < 2 or args.updates < 1:
         parser.error("--episodes must be at least 2 (the last 15% are held out) and --updates at least 1")
+    if args.image_size < 20:
+        parser.error(f"--image-size: at least 20, got {args.image_size}")
+    if not (0 <= args.jitter <= 1 and 0 <= args.channel_gain <= 1):
+        parser.error("--jitter and --channel-gain must be in [0, 1]")
+    try:
+        channels = tuple(int(c) for c in args.channels.split(","))
+    except ValueError:
+        parser.error(f"--channels: three comma-separated widths, got {args.channels!r}")
     if args.run is not None:
         if not (args.run / "config.json").is_file():
             parser.error(f"--run: {args.run} is not a run directory (no config.json)")
@@ -104,18 +136,18 @@ def main() -> None:
         score_run(args.run, args.checkpoint, args.domain, args.episodes)
         return
     torch.set_num_threads(2)
-    x, y = frames(args.domain, args.episodes)
+    x, y = frames(args.domain, args.episodes, image_size=args.image_size)
     n_train = int(len(x) * 0.85)
     print(f"{len(x)} frames, {n_train} for training")
     for name in args.encoders.split(","):
         torch.manual_seed(0)
-        enc = make_encoder(gym.spaces.Box(0, 255, (64, 64, 3), np.uint8), (16, 32, 32), name)
+        enc = make_encoder(gym.spaces.Box(0, 255, tuple(x.shape[1:]), np.uint8), channels, name)
         model = nn.Sequential(enc, nn.Linear(enc.out_dim, 256), nn.ReLU(), nn.Linear(256, 4))
         opt = adam(model.parameters(), 5e-4)
         start = time.perf_counter()
         for it in range(1, args.updates + 1):
             idx = torch.randint(n_train, (32,))
-            loss = nn.functional.mse_loss(model(x[idx]), y[idx])
+            loss = nn.functional.mse_loss(model(augment(x[idx], args.jitter, args.channel_gain)), y[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
