@@ -86,7 +86,7 @@ class DQNConfig:
     """Lower clip of the Munchausen term ``tau * log pi``."""
     aux_weight: float = 0.0
     """Auxiliary localization loss (images only; 0: off): a head on the encoder's features
-    (256 hidden units, as the Q head) regresses the fingertip and target xy that the
+    (``hidden`` units, as the Q head) regresses the fingertip and target xy that the
     simulator reports in ``info``, and ``aux_weight`` times its mean squared error (in m^2)
     is added to the TD loss. Privileged labels at training time only: acting and
     evaluation use the images alone. Needs an env whose ``info`` carries ``fingertip`` and
