@@ -95,9 +95,8 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     torch.set_num_threads(2)
     with torch.no_grad():
         pred = torch.cat([agent.q.aux(agent.q.encoder(chunk)) for chunk in x.split(512)])
-    err = errors(pred, y)
-    per_frame = (pred - y).view(-1, 2, 2).norm(dim=2)
-    med = per_frame.median(dim=0).values
+    per_frame = (pred - y).view(-1, 2, 2).norm(dim=2)  # (frames, fingertip/target)
+    err, med = per_frame.mean(dim=0), per_frame.median(dim=0).values
     step = load_checkpoint(ck)["step"]
     print(
         f"{run} at step {step}, {domain}, {len(x)} frames of {episodes} held-out episodes: "
