@@ -136,6 +136,9 @@ class TrainConfig:
                 raise ValueError(f"{name}: only for the arm tasks, not {self.task!r}")
         pick_device(self.device)
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()
+        if self.agent == "dqn" and self.dqn.aux_weight > 0 and self.obs_mode != "pixels":
+            # refused here, before the run directory is created (DQN refuses it too)
+            raise ValueError("dqn.aux_weight: the auxiliary localization loss is for image observations")
         make_env(self.task, **_env_kwargs(self)).close()  # env arguments (e.g. reward) checked here
 
     @property

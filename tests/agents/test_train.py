@@ -328,6 +328,13 @@ def test_auxiliary_labels_come_from_the_info_and_are_refused_without_positions()
         aux_labels({"distance": np.zeros(2)})
 
 
+def test_auxiliary_loss_on_state_observations_is_refused_before_the_run_exists(tmp_path: Path) -> None:
+    cfg = _cfg(tmp_path, obs_mode="state", dqn=dataclasses.replace(TINY_DQN, aux_weight=1.0))
+    with pytest.raises(ValueError, match="for image observations"):
+        train(cfg)
+    assert not cfg.out.exists(), "nothing is created for a refused configuration"
+
+
 def test_resume_without_exact_state_falls_back_to_a_refill(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
