@@ -355,11 +355,17 @@ def trained_to(run: Path, steps: int) -> bool:
 
 
 LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
-    "dqn": {"munchausen_alpha": 0.0, "encoder": "conv", "feature_dim": 0, "aux_weight": 0.0}
+    "dqn": {
+        "munchausen_alpha": 0.0,
+        "encoder": "conv",
+        "feature_dim": 0,
+        "aux_weight": 0.0,
+        "lr_end_factor": 1.0,
+    }
 }
 """What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no
 Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk; before
-session 9: no auxiliary loss)."""
+session 9: no auxiliary loss; before session 10: a constant learning rate)."""
 
 
 def saved_agent_values(saved: dict[str, Any], agent: str) -> dict[str, Any]:

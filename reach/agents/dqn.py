@@ -29,6 +29,10 @@ class DQNConfig:
 
     learning_rate: float = 5e-4
     """Adam step size."""
+    lr_end_factor: float = 1.0
+    """Adam step size at the end of the run as a fraction of ``learning_rate``, reached
+    linearly over the run's env steps (1: constant), as ``torch.optim.lr_scheduler.LinearLR``'s
+    ``end_factor``."""
     gamma: float = 0.99
     """Discount (0.99 measured best of 0 to 0.99 on ``reach-3dof``: BENCHMARKS.md)."""
     batch_size: int = 32
@@ -96,6 +100,8 @@ class DQNConfig:
         """Refuse values that cannot train, naming the field."""
         if not self.learning_rate > 0:
             raise ValueError(f"dqn.learning_rate: must be positive, got {self.learning_rate}")
+        if not 0 < self.lr_end_factor <= 1:
+            raise ValueError(f"dqn.lr_end_factor: in (0, 1], got {self.lr_end_factor}")
         if not 0 <= self.gamma <= 1:
             raise ValueError(f"dqn.gamma: in [0, 1], got {self.gamma}")
         for name in (
@@ -229,6 +235,12 @@ class DQN:
         self.updates = 0
         self._last_target_step = 0
 
+    def learning_rate(self) -> float:
+        """Adam step size now: ``learning_rate`` scaled linearly to ``lr_end_factor`` times it
+        over the run (a function of the env step, so a resumed run continues the schedule)."""
+        frac = min(1.0, self.step / self.total_steps)
+        return self.cfg.learning_rate * (1.0 + frac * (self.cfg.lr_end_factor - 1.0))
+
     def epsilon(self) -> float:
         """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_fraction`` of the run."""
         frac = min(1.0, self.step / (self.cfg.eps_fraction * self.total_steps + 1e-9))
@@ -261,10 +273,13 @@ class DQN:
         reward = torch.as_tensor(batch.reward, device=dev)
         discount = torch.as_tensor(batch.discount, device=dev)
         with torch.no_grad():
-            next_q_target = self.q_target(next_obs)
             if self.cfg.munchausen_alpha > 0:
-                target = self._munchausen_target(obs, action, reward, discount, next_q_target)
+                # One target-net pass over both halves: per-sample results are the same as two
+                # passes (checked byte for byte on CPU) at about half the cost of two small ones.
+                q_obs_target, next_q_target = self.q_target(torch.cat([obs, next_obs])).split(len(obs))
+                target = self._munchausen_target(q_obs_target, action, reward, discount, next_q_target)
             else:
+                next_q_target = self.q_target(next_obs)
                 if self.cfg.double:
                     best = self.q(next_obs).argmax(dim=1, keepdim=True)
                     next_v = next_q_target.gather(1, best).squeeze(1)
@@ -284,6 +299,9 @@ class DQN:
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         grad_norm = nn.utils.clip_grad_norm_(self.q.parameters(), self.cfg.max_grad_norm)
+        if self.cfg.lr_end_factor != 1.0:
+            for group in self.optimizer.param_groups:
+                group["lr"] = self.learning_rate()
         self.optimizer.step()
         self.updates += 1
         if self.cfg.tau < 1.0:
@@ -300,15 +318,16 @@ class DQN:
 
     def _munchausen_target(
         self,
-        obs: torch.Tensor,
+        q_obs_target: torch.Tensor,
         action: torch.Tensor,
         reward: torch.Tensor,
         discount: torch.Tensor,
         next_q_target: torch.Tensor,
     ) -> torch.Tensor:
-        """Munchausen target; with n-step returns the log-policy term is the first action's."""
+        """Munchausen target from the target net's values on the observations and on the
+        n-step next observations; with n-step returns the log-policy term is the first action's."""
         tau, alpha = self.cfg.munchausen_tau, self.cfg.munchausen_alpha
-        log_pi = F.log_softmax(self.q_target(obs) / tau, dim=1).gather(1, action[:, None]).squeeze(1)
+        log_pi = F.log_softmax(q_obs_target / tau, dim=1).gather(1, action[:, None]).squeeze(1)
         bonus = alpha * (tau * log_pi).clamp(min=self.cfg.munchausen_clip, max=0.0)
         next_log_pi = F.log_softmax(next_q_target / tau, dim=1)
         next_v = (next_log_pi.exp() * (next_q_target - tau * next_log_pi)).sum(dim=1)

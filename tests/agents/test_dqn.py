@@ -23,11 +23,10 @@ def test_munchausen_target_matches_a_hand_computed_case() -> None:
     agent = _agent(munchausen_alpha=0.9, munchausen_tau=0.5, munchausen_clip=-1.0)
     q_obs = torch.tensor([[1.0, 0.0, 0.5], [0.0, 0.0, 0.0]])
     q_next = torch.tensor([[2.0, 1.0, 0.0], [0.0, 3.0, 0.0]])
-    agent.q_target = lambda obs: q_obs  # the target net's values on obs (next values passed in)
     action = torch.tensor([1, 2])
     reward = torch.tensor([0.5, -1.0])
     discount = torch.tensor([0.9, 0.0])
-    got = agent._munchausen_target(torch.zeros(2, 2), action, reward, discount, q_next)
+    got = agent._munchausen_target(q_obs, action, reward, discount, q_next)
 
     def log_softmax(x: np.ndarray, tau: float) -> np.ndarray:
         z = x / tau
@@ -51,10 +50,7 @@ def test_munchausen_target_matches_a_hand_computed_case() -> None:
 def test_munchausen_soft_value_tends_to_the_max_as_tau_shrinks() -> None:
     agent = _agent(munchausen_alpha=0.5, munchausen_tau=1e-4)
     q = torch.tensor([[2.0, 1.0, 0.0]])
-    agent.q_target = lambda obs: q
-    got = agent._munchausen_target(
-        torch.zeros(1, 2), torch.tensor([0]), torch.tensor([0.0]), torch.tensor([1.0]), q
-    )
+    got = agent._munchausen_target(q, torch.tensor([0]), torch.tensor([0.0]), torch.tensor([1.0]), q)
     assert got.item() == pytest.approx(2.0, abs=1e-3)  # greedy action: log pi = 0, no penalty
 
 
@@ -99,3 +95,26 @@ def test_auxiliary_localization_loss_learns_its_labels_and_is_refused_without_im
         _agent(aux_weight=1.0)
     with pytest.raises(ValueError, match=r"dqn\.aux_weight"):
         DQNConfig(aux_weight=-1.0).validate()
+
+
+def test_learning_rate_decays_linearly_with_the_env_step_and_bad_factors_are_refused() -> None:
+    agent = _agent(learning_rate=1e-3, lr_end_factor=0.1)  # a 100-step run
+    batch = Batch(
+        obs=np.zeros((2, 2), np.float32),
+        action=np.array([0, 1]),
+        reward=np.array([1.0, 0.0], np.float32),
+        discount=np.array([0.9, 0.0], np.float32),
+        next_obs=np.ones((2, 2), np.float32),
+    )
+    for step, lr in ((0, 1e-3), (50, 5.5e-4), (100, 1e-4), (400, 1e-4)):
+        agent.step = step
+        assert agent.learning_rate() == pytest.approx(lr)
+        agent.update(batch)
+        assert agent.optimizer.param_groups[0]["lr"] == pytest.approx(lr)
+    constant = _agent(learning_rate=1e-3)
+    constant.step = 100
+    constant.update(batch)
+    assert constant.optimizer.param_groups[0]["lr"] == 1e-3
+    for value in (0.0, 1.5):
+        with pytest.raises(ValueError, match=r"dqn\.lr_end_factor"):
+            DQNConfig(lr_end_factor=value).validate()
