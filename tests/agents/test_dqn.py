@@ -19,6 +19,17 @@ def _agent(**overrides) -> DQN:
     return DQN(space, gym.spaces.Discrete(3), cfg, 100, torch.device("cpu"), 0)
 
 
+def _state_batch() -> Batch:
+    """Two transitions of the 2-vector observations of :func:`_agent`."""
+    return Batch(
+        obs=np.zeros((2, 2), np.float32),
+        action=np.array([0, 1]),
+        reward=np.array([1.0, 0.0], np.float32),
+        discount=np.array([0.9, 0.0], np.float32),
+        next_obs=np.ones((2, 2), np.float32),
+    )
+
+
 def test_munchausen_target_matches_a_hand_computed_case() -> None:
     agent = _agent(munchausen_alpha=0.9, munchausen_tau=0.5, munchausen_clip=-1.0)
     q_obs = torch.tensor([[1.0, 0.0, 0.5], [0.0, 0.0, 0.0]])
@@ -56,13 +67,7 @@ def test_munchausen_soft_value_tends_to_the_max_as_tau_shrinks() -> None:
 
 def test_munchausen_update_runs_and_bad_values_are_refused() -> None:
     agent = _agent(munchausen_alpha=0.9)
-    batch = Batch(
-        obs=np.zeros((2, 2), np.float32),
-        action=np.array([0, 1]),
-        reward=np.array([1.0, 0.0], np.float32),
-        discount=np.array([0.9, 0.0], np.float32),
-        next_obs=np.ones((2, 2), np.float32),
-    )
+    batch = _state_batch()
     out = agent.update(batch)
     assert np.isfinite(out["loss"])
     for field, value in (("munchausen_alpha", 1.0), ("munchausen_tau", 0.0), ("munchausen_clip", 0.0)):
@@ -99,13 +104,7 @@ def test_auxiliary_localization_loss_learns_its_labels_and_is_refused_without_im
 
 def test_learning_rate_decays_linearly_with_the_env_step_and_bad_factors_are_refused() -> None:
     agent = _agent(learning_rate=1e-3, lr_end_factor=0.1)  # a 100-step run
-    batch = Batch(
-        obs=np.zeros((2, 2), np.float32),
-        action=np.array([0, 1]),
-        reward=np.array([1.0, 0.0], np.float32),
-        discount=np.array([0.9, 0.0], np.float32),
-        next_obs=np.ones((2, 2), np.float32),
-    )
+    batch = _state_batch()
     for step, lr in ((0, 1e-3), (50, 5.5e-4), (100, 1e-4), (400, 1e-4)):
         agent.step = step
         assert agent.learning_rate() == pytest.approx(lr)
