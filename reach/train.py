@@ -37,7 +37,7 @@ import torch
 from tqdm import tqdm
 
 from reach.agents.ddpg import DDPG, DDPGConfig
-from reach.agents.dqn import DQN, DQNConfig
+from reach.agents.dqn import AUX_NEEDS_IMAGES, DQN, DQNConfig
 from reach.agents.encoders import pick_device, set_threads
 from reach.agents.replay import ReplayBuffer
 from reach.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
@@ -138,7 +138,7 @@ class TrainConfig:
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()
         if self.agent == "dqn" and self.dqn.aux_weight > 0 and self.obs_mode != "pixels":
             # refused here, before the run directory is created (DQN refuses it too)
-            raise ValueError("dqn.aux_weight: the auxiliary localization loss is for image observations")
+            raise ValueError(AUX_NEEDS_IMAGES)
         make_env(self.task, **_env_kwargs(self)).close()  # env arguments (e.g. reward) checked here
 
     @property

@@ -72,9 +72,14 @@ def augment(images: torch.Tensor, jitter: float, gain: float) -> torch.Tensor:
     return x.permute(0, 2, 3, 1).contiguous()
 
 
+def frame_errors(predicted: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+    """Euclidean error (m) of the fingertip and of the target in each frame: ``(frames, 2)``."""
+    return (predicted - labels).view(-1, 2, 2).norm(dim=2)
+
+
 def errors(predicted: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
     """Mean Euclidean error (m) of the fingertip and of the target."""
-    return (predicted - labels).view(-1, 2, 2).norm(dim=2).mean(0)
+    return frame_errors(predicted, labels).mean(0)
 
 
 def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) -> None:
@@ -95,7 +100,7 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     torch.set_num_threads(2)
     with torch.no_grad():
         pred = torch.cat([agent.q.aux(agent.q.encoder(chunk)) for chunk in x.split(512)])
-    per_frame = (pred - y).view(-1, 2, 2).norm(dim=2)  # (frames, fingertip/target)
+    per_frame = frame_errors(pred, y)
     err, med = per_frame.mean(dim=0), per_frame.median(dim=0).values
     step = load_checkpoint(ck)["step"]
     print(

@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.encoders import adam, is_image_space, make_encoder, soft_update
+from reach.agents.encoders import adam, is_image_space, linear_schedule, make_encoder, soft_update
 from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
 
@@ -173,8 +173,7 @@ class DDPG:
 
     def std(self) -> float:
         """Exploration std on its linear schedule."""
-        frac = min(1.0, self.step / self.cfg.std_steps)
-        return self.cfg.std_start + frac * (self.cfg.std_end - self.cfg.std_start)
+        return linear_schedule(self.cfg.std_start, self.cfg.std_end, self.step / self.cfg.std_steps)
 
     def _scale(self, a: np.ndarray) -> np.ndarray:
         return self.low + (a + 1.0) * 0.5 * (self.high - self.low)

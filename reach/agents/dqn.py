@@ -15,12 +15,24 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.encoders import IMAGE_ENCODERS, adam, is_image_space, make_encoder, soft_update
+from reach.agents.encoders import (
+    IMAGE_ENCODERS,
+    adam,
+    is_image_space,
+    linear_schedule,
+    make_encoder,
+    soft_update,
+)
 from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
 
 AUX_DIM = 4
 """Labels of the auxiliary localization loss: fingertip x, y and target x, y (metres)."""
+
+
+AUX_NEEDS_IMAGES = "dqn.aux_weight: the auxiliary localization loss is for image observations"
+"""The refusal of the auxiliary loss on observations that are not images (the agent's and
+``reach train``'s, which refuses it before the run directory exists)."""
 
 
 @dataclass(frozen=True)
@@ -215,7 +227,7 @@ class DQN:
         torch.manual_seed(seed)
         self.images = is_image_space(obs_space)
         if cfg.aux_weight > 0 and not self.images:
-            raise ValueError("dqn.aux_weight: the auxiliary localization loss is for image observations")
+            raise ValueError(AUX_NEEDS_IMAGES)
         self.aux_dim = AUX_DIM if cfg.aux_weight > 0 else 0
         self.q = QNetwork(
             obs_space,
@@ -238,13 +250,13 @@ class DQN:
     def learning_rate(self) -> float:
         """Adam step size now: ``learning_rate`` scaled linearly to ``lr_end_factor`` times it
         over the run (a function of the env step, so a resumed run continues the schedule)."""
-        frac = min(1.0, self.step / self.total_steps)
-        return self.cfg.learning_rate * (1.0 + frac * (self.cfg.lr_end_factor - 1.0))
+        factor = linear_schedule(1.0, self.cfg.lr_end_factor, self.step / self.total_steps)
+        return self.cfg.learning_rate * factor
 
     def epsilon(self) -> float:
         """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_fraction`` of the run."""
-        frac = min(1.0, self.step / (self.cfg.eps_fraction * self.total_steps + 1e-9))
-        return self.cfg.eps_start + frac * (self.cfg.eps_end - self.cfg.eps_start)
+        frac = self.step / (self.cfg.eps_fraction * self.total_steps + 1e-9)
+        return linear_schedule(self.cfg.eps_start, self.cfg.eps_end, frac)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, eval_mode: bool = False) -> np.ndarray:
@@ -300,8 +312,9 @@ class DQN:
         loss.backward()
         grad_norm = nn.utils.clip_grad_norm_(self.q.parameters(), self.cfg.max_grad_norm)
         if self.cfg.lr_end_factor != 1.0:
+            lr = self.learning_rate()
             for group in self.optimizer.param_groups:
-                group["lr"] = self.learning_rate()
+                group["lr"] = lr
         self.optimizer.step()
         self.updates += 1
         if self.cfg.tau < 1.0:

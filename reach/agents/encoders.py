@@ -157,6 +157,12 @@ def make_encoder(
     raise ValueError(f"observation space {space} is neither uint8 (H, W, C) images nor a flat vector")
 
 
+def linear_schedule(start: float, end: float, frac: float) -> float:
+    """``start`` moved linearly to ``end`` as ``frac`` goes from 0 to 1, ``end`` after that
+    (the agents' exploration and step-size schedules)."""
+    return start + min(1.0, frac) * (end - start)
+
+
 @torch.no_grad()
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     """Polyak averaging: ``target = (1 - tau) * target + tau * source`` (tau 1: hard copy)."""

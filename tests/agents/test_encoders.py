@@ -63,3 +63,12 @@ def test_dqn_with_keypoints_and_trunk_updates() -> None:
     stats = agent.update(batch)
     assert np.isfinite(stats["loss"])
     assert any(not torch.equal(a, b) for a, b in zip(before, agent.q.encoder.parameters(), strict=True))
+
+
+def test_linear_schedule_moves_from_start_to_end_and_stays_there() -> None:
+    from reach.agents.encoders import linear_schedule
+
+    assert linear_schedule(1.0, 0.1, 0.0) == 1.0
+    assert linear_schedule(1.0, 0.1, 0.5) == pytest.approx(0.55)
+    assert linear_schedule(1.0, 0.1, 1.0) == pytest.approx(0.1)
+    assert linear_schedule(1.0, 0.1, 3.0) == pytest.approx(0.1)
