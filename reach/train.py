@@ -270,17 +270,28 @@ class RunDir:
 
 
 def write_recording(run: RunDir) -> None:
-    """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline."""
+    """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline.
+
+    Each metric goes in as one column (``send_columns``): this runs at every checkpoint over
+    the whole file, and one ``log`` call per value cost about a second per checkpoint on a
+    20-minute run's metrics, where the columns take milliseconds.
+    """
     import rerun as rr
 
     from reach.recording import recording
 
+    series: dict[str, tuple[list[int], list[float]]] = {}
+    for record in run.read_metrics():
+        for key, value in record.items():
+            if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
+                steps, values = series.setdefault(key, ([], []))
+                steps.append(int(record["step"]))
+                values.append(float(value))
     with recording(run.recording, "reach-train") as rec:
-        for record in run.read_metrics():
-            rec.set_time("step", sequence=int(record["step"]))
-            for key, value in record.items():
-                if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
-                    rec.log(key, rr.Scalars(float(value)))
+        for key, (steps, values) in series.items():
+            rec.send_columns(
+                key, indexes=[rr.TimeColumn("step", sequence=steps)], columns=rr.Scalars.columns(scalars=values)
+            )
         for png in sorted(run.samples.glob("step_*.png")):
             rec.set_time("step", sequence=int(png.stem.split("_")[1]))
             rec.log("samples/observation", rr.EncodedImage(contents=png.read_bytes(), media_type="image/png"))

@@ -39,8 +39,12 @@ class ArmTaskConfig:
     """Episode length; ``truncated`` is set at this step."""
     reward: RewardKind = "dense"
     """``dense``: minus the fingertip-target distance each step plus the bonus on success;
-    ``progress``: 10 per metre of distance closed this step (potential-based shaping, so the
-    best policy is unchanged) plus the bonus; ``sparse``: the bonus on success, 0 otherwise."""
+    ``progress``: 10 per metre of distance closed this step plus the bonus; ``sparse``: the
+    bonus on success, 0 otherwise. ``progress`` is shaping with the potential ``-10 *
+    distance`` left undiscounted: it keeps the best policy exactly only at ``gamma = 1``. At
+    ``gamma < 1`` it equals Ng et al.'s potential-based shaping plus a cost of ``10 * (1 -
+    gamma)`` per metre of distance each step (0.1 at ``gamma = 0.99``), which also favours
+    being near the target."""
     success_bonus: float = 10.0
     """Reward added on the step that reaches the target."""
     step_cost: float = 0.0

@@ -58,8 +58,27 @@ def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str) -> None:
     assert any("eval/success_rate" in r for r in records)
     assert any(k.startswith("loss/") for r in records for k in r)
     assert {p.name for p in (run / "checkpoints").iterdir()} == {"latest.pt", "step_80.pt", "step_160.pt"}
-    assert (run / "train.rrd").stat().st_size > 0
     assert list((run / "samples").glob("step_*.png"))
+    recorded = _recorded_scalars(run / "train.rrd")
+    for key in ("eval/success_rate", "train/episode_return", next(k for r in records for k in r if "loss/" in k)):
+        logged = [(r["step"], float(r[key])) for r in records if key in r]
+        assert sorted(recorded[key]) == sorted(logged), key
+    assert "/samples/observation" in recorded["entities"]
+
+
+def _recorded_scalars(path: Path) -> dict[str, list[tuple[int, float]]]:
+    """Each scalar entity of a train.rrd as (step, value) pairs, read back with rerun's reader;
+    under ``entities`` every entity path."""
+    from rerun.chunk import RrdReader
+
+    out: dict[str, list] = {"entities": []}
+    for chunk in RrdReader(path).stream():
+        out["entities"].append(chunk.entity_path)
+        batch = chunk.to_record_batch()
+        if "Scalars:scalars" in batch.schema.names and "step" in batch.schema.names:
+            pairs = zip(batch.column("step").to_pylist(), batch.column("Scalars:scalars").to_pylist())
+            out.setdefault(chunk.entity_path.lstrip("/"), []).extend((s, v[0]) for s, v in pairs)
+    return out
 
 
 def test_state_observations_train_too(tmp_path: Path) -> None:
