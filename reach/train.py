@@ -289,9 +289,8 @@ def write_recording(run: RunDir) -> None:
                 values.append(float(value))
     with recording(run.recording, "reach-train") as rec:
         for key, (steps, values) in series.items():
-            rec.send_columns(
-                key, indexes=[rr.TimeColumn("step", sequence=steps)], columns=rr.Scalars.columns(scalars=values)
-            )
+            index = rr.TimeColumn("step", sequence=steps)
+            rec.send_columns(key, indexes=[index], columns=rr.Scalars.columns(scalars=values))
         for png in sorted(run.samples.glob("step_*.png")):
             rec.set_time("step", sequence=int(png.stem.split("_")[1]))
             rec.log("samples/observation", rr.EncodedImage(contents=png.read_bytes(), media_type="image/png"))

@@ -60,7 +60,8 @@ def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str) -> None:
     assert {p.name for p in (run / "checkpoints").iterdir()} == {"latest.pt", "step_80.pt", "step_160.pt"}
     assert list((run / "samples").glob("step_*.png"))
     recorded = _recorded_scalars(run / "train.rrd")
-    for key in ("eval/success_rate", "train/episode_return", next(k for r in records for k in r if "loss/" in k)):
+    loss_key = next(k for r in records for k in r if k.startswith("loss/"))
+    for key in ("eval/success_rate", "train/episode_return", loss_key):
         logged = [(r["step"], float(r[key])) for r in records if key in r]
         assert sorted(recorded[key]) == sorted(logged), key
     assert "/samples/observation" in recorded["entities"]
@@ -76,7 +77,8 @@ def _recorded_scalars(path: Path) -> dict[str, list[tuple[int, float]]]:
         out["entities"].append(chunk.entity_path)
         batch = chunk.to_record_batch()
         if "Scalars:scalars" in batch.schema.names and "step" in batch.schema.names:
-            pairs = zip(batch.column("step").to_pylist(), batch.column("Scalars:scalars").to_pylist())
+            steps, values = batch.column("step").to_pylist(), batch.column("Scalars:scalars").to_pylist()
+            pairs = zip(steps, values, strict=True)
             out.setdefault(chunk.entity_path.lstrip("/"), []).extend((s, v[0]) for s, v in pairs)
     return out
 
