@@ -78,6 +78,12 @@ class TrainConfig:
     """Training domain (name, appearance file or readings:WORLD)."""
     steps: int = 100_000
     """Env steps in total (summed over parallel envs)."""
+    time_limit: float = 0.0
+    """Wall-clock seconds this invocation may train (0: no limit), counted from the start of
+    ``reach train``: once they have passed, the run stops after the step under way with a
+    final evaluation and checkpoint, as it does at --steps (those two come after the limit).
+    The schedules still span --steps, so ``--resume`` can finish the run; a resumed run gets
+    its own limit. How the 20-minute figures of BENCHMARKS.md are meant to be run."""
     seed: int = 0
     """Seed of networks, exploration and env resets."""
     obs_mode: Literal["pixels", "state"] = "pixels"
@@ -128,6 +134,8 @@ class TrainConfig:
         for name in ("steps", "num_envs", "eval_every", "eval_episodes", "checkpoint_every", "image_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
+        if not self.time_limit >= 0:
+            raise ValueError(f"time_limit: seconds, 0 or more, got {self.time_limit}")
         if self.keep_checkpoints < 0 or self.sample_frames < 0:
             raise ValueError("keep_checkpoints and sample_frames must be >= 0")
         arm = isinstance(get_task(self.task).config, ArmTaskConfig)
@@ -427,6 +435,7 @@ def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
     """Run the training loop; returns the last evaluation."""
+    invoked = time.perf_counter()
     cfg.validate()
     run, state = prepare_run(cfg)
     run.checkpoints.mkdir(parents=True, exist_ok=True)
@@ -496,8 +505,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         total=cfg.steps, initial=step, desc="train", unit="step", disable=not cfg.progress, smoothing=0.05
     )
     start_time, start_step, paused, sps = time.perf_counter(), step, 0.0, 0.0
+    deadline = invoked + cfg.time_limit if cfg.time_limit > 0 else float("inf")
+    final = step >= cfg.steps
     try:
-        while step < cfg.steps:
+        while not final:
             agent.step = step
             actions = agent.act(obs)
             if overlap:  # workers render this step while the learner updates below
@@ -545,7 +556,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             obs, obs_aux = next_obs, next_aux
             step += cfg.num_envs
             bar.update(cfg.num_envs)
-            if step >= next_eval or step >= cfg.steps:
+            final = step >= cfg.steps or time.perf_counter() >= deadline
+            if step >= next_eval or final:
                 # Training speed so far, excluding evaluation and checkpoint time.
                 sps = (step - start_step) / max(1e-9, time.perf_counter() - start_time - paused)
                 pause_start = time.perf_counter()
@@ -554,7 +566,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 run.log({"step": step, **{f"eval/{k}": v for k, v in last.items()}, "train/steps_per_s": sps})
                 next_eval += cfg.eval_every
                 paused += time.perf_counter() - pause_start
-            if step >= next_ckpt or step >= cfg.steps:
+            if step >= next_ckpt or final:
                 pause_start = time.perf_counter()
                 extra = None
                 if cfg.exact_resume:
@@ -579,5 +591,6 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     finally:
         bar.close()
         envs.close()
-    print(f"done: {step} steps, {episodes} episodes; last eval {json.dumps(last)}")
+    limit = f" (stopped by --time-limit {cfg.time_limit:g} s)" if step < cfg.steps else ""
+    print(f"done: {step} steps{limit}, {episodes} episodes; last eval {json.dumps(last)}")
     return {**last, "train_steps_per_s": sps, "replay_bytes": replay.nbytes}

@@ -188,6 +188,19 @@ def test_resume_runs_to_the_end_without_duplicate_steps(tmp_path: Path) -> None:
     assert len([r for r in before if r["step"] <= 80]) == len([r for r in after if r["step"] <= 80])
 
 
+def test_time_limit_stops_with_a_checkpoint_and_resume_finishes(tmp_path: Path) -> None:
+    # A limit that has passed before the first step: the run stops after one step, with the
+    # final evaluation and checkpoint it makes at --steps; resuming without a limit finishes.
+    train(_cfg(tmp_path, steps=160, time_limit=1e-6))
+    ck = tmp_path / "run" / "checkpoints"
+    assert load_checkpoint(ck / "latest.pt")["step"] == 1
+    assert (ck / "step_1.pt").is_file()
+    train(_cfg(tmp_path, steps=160, resume=True))
+    records = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in records if "eval/success_rate" in r] == [1, 80, 160]
+    assert load_checkpoint(ck / "latest.pt")["step"] == 160
+
+
 def test_existing_run_is_not_overwritten(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     cfg = _cfg(tmp_path, steps=80)
     train(cfg)
@@ -237,6 +250,7 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
         (["--dqn.batch-size", "64", "--dqn.buffer-size", "32"], "larger than dqn.buffer_size"),
         (["--agent", "ddpg", "--ddpg.tau", "0"], "ddpg.tau"),
         (["--steps", "0"], "steps"),
+        (["--time-limit", "-5"], "time_limit"),
         (["--task", "reach-9dof"], "valid: dmc-reacher-easy"),
         (["--domain", "mars"], "unknown domain"),
         (["--reward", "dmc"], "reward: one of dense, progress, sparse"),
