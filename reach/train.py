@@ -281,8 +281,8 @@ def write_recording(run: RunDir) -> None:
     """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline.
 
     Each metric goes in as one column (``send_columns``): this runs at every checkpoint over
-    the whole file, and one ``log`` call per value cost about a second per checkpoint on a
-    20-minute run's metrics, where the columns take milliseconds.
+    the whole file, and on the 6,985 lines of a 20-minute pixel run one ``log`` call per
+    value took 0.50-0.59 s per rebuild against 0.04-0.05 s for the columns.
     """
     import rerun as rr
 
