@@ -505,7 +505,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         total=cfg.steps, initial=step, desc="train", unit="step", disable=not cfg.progress, smoothing=0.05
     )
     start_time, start_step, paused, sps = time.perf_counter(), step, 0.0, 0.0
-    deadline = invoked + cfg.time_limit if cfg.time_limit > 0 else float("inf")
+    limited, deadline = cfg.time_limit > 0, invoked + cfg.time_limit
     final = step >= cfg.steps
     try:
         while not final:
@@ -556,7 +556,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             obs, obs_aux = next_obs, next_aux
             step += cfg.num_envs
             bar.update(cfg.num_envs)
-            final = step >= cfg.steps or time.perf_counter() >= deadline
+            final = step >= cfg.steps or (limited and time.perf_counter() >= deadline)
             if step >= next_eval or final:
                 # Training speed so far, excluding evaluation and checkpoint time.
                 sps = (step - start_step) / max(1e-9, time.perf_counter() - start_time - paused)
