@@ -107,6 +107,17 @@ class DQNConfig:
     is added to the TD loss. Privileged labels at training time only: acting and
     evaluation use the images alone. Needs an env whose ``info`` carries ``fingertip`` and
     ``target`` (the arm tasks)."""
+    ema_tau: float = 0.0
+    """Greedy policy from a Polyak average of the online weights (0: off, the online
+    weights). After the n-th update ``ema = (1 - w) * ema + w * online`` with
+    ``w = max(ema_tau, 1 / n)``: a plain mean of every update so far until ``1 / n`` falls to
+    ``ema_tau``, an exponential average of about the last ``2 / ema_tau`` updates after that.
+    Only ``act(eval_mode=True)`` uses it (periodic evaluations, ``reach eval``, ``reach
+    record``); exploration and the TD targets use the online and target nets, so a seeded
+    run trains the same with or without it. The greedy policy of one set of weights churns
+    from checkpoint to checkpoint on ``reach-3dof`` pixels (in-training evaluations of 86, 82
+    and 74% in a row); the mean of a run's last 6 to 10 periodic checkpoints (60k-100k env
+    steps) scored 6 to 9 points more than its last checkpoint (BENCHMARKS.md)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
@@ -141,6 +152,8 @@ class DQNConfig:
             )
         if not 0 < self.tau <= 1:
             raise ValueError(f"dqn.tau: in (0, 1], got {self.tau}")
+        if not 0 <= self.ema_tau < 1:
+            raise ValueError(f"dqn.ema_tau: in [0, 1) (0: off), got {self.ema_tau}")
         if not 0 <= self.munchausen_alpha < 1:
             raise ValueError(f"dqn.munchausen_alpha: in [0, 1), got {self.munchausen_alpha}")
         if not self.munchausen_tau > 0:
@@ -240,6 +253,8 @@ class DQN:
             self.aux_dim,
         ).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
+        # The averaged weights that the greedy policy acts with (``ema_tau``), else the online net.
+        self.q_ema = copy.deepcopy(self.q).requires_grad_(False) if cfg.ema_tau > 0 else None
         self.optimizer = adam(self.q.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng(seed)
         self.torch_gen = torch.Generator().manual_seed(seed)
@@ -263,15 +278,16 @@ class DQN:
         """Actions for a batch of observations: greedy, or epsilon-greedy when training."""
         n = len(obs)
         if eval_mode:
-            return self._greedy(obs)
+            return self._greedy(obs, eval_mode=True)
         explore = self.rng.random(n) < self.epsilon()
         random_actions = self.rng.integers(self.n_actions, size=n)
         if explore.all():  # no network pass when every action is random (same draws, same actions)
             return random_actions.astype(np.int64)
         return np.where(explore, random_actions, self._greedy(obs)).astype(np.int64)
 
-    def _greedy(self, obs: np.ndarray) -> np.ndarray:
-        return self.q(torch.as_tensor(obs, device=self.device)).argmax(dim=1).cpu().numpy().astype(np.int64)
+    def _greedy(self, obs: np.ndarray, eval_mode: bool = False) -> np.ndarray:
+        net = self.q_ema if eval_mode and self.q_ema is not None else self.q
+        return net(torch.as_tensor(obs, device=self.device)).argmax(dim=1).cpu().numpy().astype(np.int64)
 
     def update(self, batch: Batch) -> dict[str, float]:
         """One gradient step on an n-step batch; returns the loss and value statistics."""
@@ -322,6 +338,8 @@ class DQN:
         elif self.step - self._last_target_step >= self.cfg.target_update_interval:
             soft_update(self.q_target, self.q, 1.0)
             self._last_target_step = self.step
+        if self.q_ema is not None:
+            soft_update(self.q_ema, self.q, max(self.cfg.ema_tau, 1.0 / self.updates))
         return {
             "loss": float(td_loss.detach()),
             "q_mean": float(q.detach().mean()),
@@ -358,6 +376,7 @@ class DQN:
             "last_target_step": self._last_target_step,
             "rng": self.rng.bit_generator.state,
             "torch_gen": self.torch_gen.get_state(),
+            **({"q_ema": self.q_ema.state_dict()} if self.q_ema is not None else {}),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -370,3 +389,7 @@ class DQN:
         self.rng.bit_generator.state = state["rng"]
         if "torch_gen" in state:
             self.torch_gen.set_state(state["torch_gen"])
+        if self.q_ema is not None:
+            if "q_ema" not in state:
+                raise ValueError("dqn.ema_tau > 0 but the checkpoint holds no averaged weights (q_ema)")
+            self.q_ema.load_state_dict(state["q_ema"])

@@ -117,3 +117,55 @@ def test_learning_rate_decays_linearly_with_the_env_step_and_bad_factors_are_ref
     for value in (0.0, 1.5):
         with pytest.raises(ValueError, match=r"dqn\.lr_end_factor"):
             DQNConfig(lr_end_factor=value).validate()
+
+
+def _flat(net: torch.nn.Module) -> torch.Tensor:
+    return torch.cat([p.detach().flatten() for p in net.parameters()])
+
+
+def test_averaged_weights_are_the_running_mean_then_an_exponential_average() -> None:
+    batch = _state_batch()
+    agent = _agent(ema_tau=0.25)  # 1 / n until n = 4, then weight 0.25
+    onlines, emas = [], []
+    for _ in range(6):
+        agent.update(batch)
+        onlines.append(_flat(agent.q))
+        emas.append(_flat(agent.q_ema))
+    for n in range(1, 5):  # a plain mean of the first n updates' weights
+        torch.testing.assert_close(emas[n - 1], torch.stack(onlines[:n]).mean(dim=0))
+    for n in (5, 6):
+        torch.testing.assert_close(emas[n - 1], 0.75 * emas[n - 2] + 0.25 * onlines[n - 1])
+    assert not torch.equal(emas[-1], onlines[-1])
+    # The greedy policy acts with the average; exploration with the online net. Make the
+    # average prefer an action the online net never picks first, so the two cannot agree.
+    obs = np.random.default_rng(0).normal(size=(64, 2)).astype(np.float32)
+    with torch.no_grad():
+        from_online = agent.q(torch.as_tensor(obs)).argmax(dim=1).numpy()
+        other = int(np.bincount(from_online, minlength=3).argmin())
+        agent.q_ema.advantage[2].bias[other] += 100.0
+    np.testing.assert_array_equal(agent.act(obs, eval_mode=True), np.full(64, other))
+    assert not np.all(from_online == other)
+    agent.cfg = dataclasses.replace(agent.cfg, eps_end=0.0)
+    agent.step = 100  # epsilon 0: every training action is the online net's greedy one
+    np.testing.assert_array_equal(agent.act(obs), from_online)
+
+
+def test_averaged_weights_leave_training_unchanged_and_round_trip_in_checkpoints() -> None:
+    batch = _state_batch()
+    plain, averaged = _agent(), _agent(ema_tau=0.01)
+    obs = np.random.default_rng(1).normal(size=(16, 2)).astype(np.float32)
+    for step in range(5):
+        plain.step = averaged.step = step * 30
+        assert plain.update(batch) == averaged.update(batch)
+        np.testing.assert_array_equal(plain.act(obs), averaged.act(obs))
+    torch.testing.assert_close(_flat(plain.q), _flat(averaged.q), rtol=0, atol=0)
+    assert "q_ema" not in plain.state_dict()
+    restored = _agent(ema_tau=0.01)
+    restored.load_state_dict(averaged.state_dict())
+    torch.testing.assert_close(_flat(restored.q_ema), _flat(averaged.q_ema), rtol=0, atol=0)
+    np.testing.assert_array_equal(restored.act(obs, eval_mode=True), averaged.act(obs, eval_mode=True))
+    with pytest.raises(ValueError, match="q_ema"):
+        _agent(ema_tau=0.01).load_state_dict(plain.state_dict())
+    for value in (-0.1, 1.0):
+        with pytest.raises(ValueError, match=r"dqn\.ema_tau"):
+            DQNConfig(ema_tau=value).validate()
