@@ -1,0 +1,58 @@
+"""scripts/average_checkpoints.py: the mean of a run's last K periodic DQN checkpoints."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+import torch
+
+from reach.checkpoint import load_checkpoint, save_checkpoint
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "average_checkpoints.py"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("average_checkpoints", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _run(tmp_path: Path) -> Path:
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    for step in (5, 10, 20, 100):  # 100 sorts after 20 by number, before it by name
+        q = {"w": torch.full((2,), float(step)), "count": torch.tensor([step])}
+        save_checkpoint(
+            {"agent_state": {"q": q, "step": step}, "step": step}, run / "checkpoints" / f"step_{step}.pt"
+        )
+    save_checkpoint({"agent_state": {"q": {}}, "step": 0}, run / "checkpoints" / "latest.pt")
+    return run
+
+
+def test_the_last_k_online_networks_are_averaged_into_the_newest_checkpoint(tmp_path: Path) -> None:
+    mod = _script()
+    run = _run(tmp_path)
+    out = tmp_path / "avg.pt"
+    assert mod.main([str(run), "3", str(out)]) == 0
+    saved = load_checkpoint(out)
+    torch.testing.assert_close(saved["agent_state"]["q"]["w"], torch.full((2,), (10 + 20 + 100) / 3))
+    assert saved["agent_state"]["q"]["count"].tolist() == [100]  # integers are the newest's
+    assert saved["step"] == 100
+    before = out.read_bytes()
+    assert mod.main([str(run), "2", str(out)]) == 2  # an existing file is never overwritten
+    assert out.read_bytes() == before
+    for k in ("0", "5"):
+        assert mod.main([str(run), k, str(tmp_path / f"k{k}.pt")]) == 2
+        assert not (tmp_path / f"k{k}.pt").exists()
+
+
+def test_a_checkpoint_without_an_online_network_is_refused(tmp_path: Path) -> None:
+    mod = _script()
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    save_checkpoint({"agent_state": {"actor": {}}, "step": 1}, run / "checkpoints" / "step_1.pt")
+    with pytest.raises(mod.CheckpointError, match="not a DQN checkpoint"):
+        mod.average_last(run, 1)
