@@ -38,9 +38,14 @@ Sweep file (TOML)::
     [train]                               # any `reach train` option
     reward = "progress"
     eval_every = 25000
+    time_limit = 1200                     # optional: seconds of training per attempt
 
     [train.dqn]                           # any --dqn.* option
     learning_rate = 0.0005
+
+A trial is finished once it has its ``eval.json``. With ``time_limit`` a trial that stops
+on its budget before ``steps`` is evaluated there and is finished: running the sweep again
+does not train it further. A retried attempt (after a crash) gets the budget afresh.
 """
 
 from __future__ import annotations
@@ -381,7 +386,7 @@ def run_trial(spec_json: dict[str, Any], trial_json: dict[str, Any], out: str) -
             contextlib.redirect_stderr(log),
         ):
             print(f"== attempt {attempt} on {info['host']} (pid {info['pid']})", flush=True)
-            if not trained_to(run, spec.steps):
+            if not eval_path.is_file() and not trained_to(run, spec.steps):
                 resume = (run / "checkpoints" / "latest.pt").is_file()
                 train(train_config(spec, trial, run, resume=resume))
             if not eval_path.is_file():

@@ -3,7 +3,33 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
+
+import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import reach  # noqa: F401  (registers the envs)
+
+
+def _read_recording(path: Path) -> tuple[set[str], dict[str, list[tuple[int, float]]]]:
+    """An .rrd file read back with rerun's reader: every entity path, and each scalar entity's
+    (step, value) pairs by metric name."""
+    from rerun.chunk import RrdReader
+
+    entities: set[str] = set()
+    scalars: dict[str, list[tuple[int, float]]] = {}
+    for chunk in RrdReader(path).stream():
+        entities.add(chunk.entity_path)
+        batch = chunk.to_record_batch()
+        if "Scalars:scalars" in batch.schema.names and "step" in batch.schema.names:
+            steps, values = batch.column("step").to_pylist(), batch.column("Scalars:scalars").to_pylist()
+            pairs = zip(steps, values, strict=True)
+            scalars.setdefault(chunk.entity_path.lstrip("/"), []).extend((s, v[0]) for s, v in pairs)
+    return entities, scalars
+
+
+@pytest.fixture
+def read_recording():
+    """:func:`_read_recording`: an .rrd file's entity paths and its scalars' (step, value) pairs."""
+    return _read_recording

@@ -105,6 +105,22 @@ def test_optional_train_options_reach_each_trial(tmp_path: Path) -> None:
     assert (cfg.step_cost, cfg.idle_penalty, cfg.reward) == (0.1, None, "progress")
 
 
+def test_a_trial_stopped_by_its_time_limit_is_evaluated_and_finished(tmp_path: Path) -> None:
+    path = _sweep_file(tmp_path)
+    path.write_text(path.read_text().replace("[train]\n", "[train]\ntime_limit = 1e-9\n"))
+    spec = load_sweep(path)
+    trial = asdict(trials(spec)[0])
+    run_trial(spec.to_json(), trial, str(tmp_path / "out"))
+    run = tmp_path / "out" / trials(spec)[0].name
+    assert [p.name for p in (run / "checkpoints").glob("step_*.pt")] == ["step_1.pt"]
+    assert json.loads((run / "trial.json").read_text())["state"] == "done"
+    evaluated = (run / "eval.json").read_bytes()
+    run_trial(spec.to_json(), trial, str(tmp_path / "out"))  # a second call trains nothing more
+    assert [p.name for p in (run / "checkpoints").glob("step_*.pt")] == ["step_1.pt"]
+    assert _metrics(run)[-1]["step"] == 1
+    assert (run / "eval.json").read_bytes() == evaluated
+
+
 def test_cli_refuses_a_bad_sweep_file_without_starting_ray(tmp_path: Path) -> None:
     path = _sweep_file(tmp_path)
     path.write_text(path.read_text().replace('agents = ["dqn"]', 'agents = ["ppo"]'))

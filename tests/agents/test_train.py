@@ -44,7 +44,7 @@ def _cfg(tmp_path: Path, agent: str = "dqn", **kw: object) -> TrainConfig:
 
 
 @pytest.mark.parametrize("agent", ["dqn", "ddpg"])
-def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str) -> None:
+def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str, read_recording) -> None:
     cfg = _cfg(tmp_path, agent)
     last = train(cfg)
     run = cfg.out
@@ -59,29 +59,12 @@ def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str) -> None:
     assert any(k.startswith("loss/") for r in records for k in r)
     assert {p.name for p in (run / "checkpoints").iterdir()} == {"latest.pt", "step_80.pt", "step_160.pt"}
     assert list((run / "samples").glob("step_*.png"))
-    entities, scalars = _read_recording(run / "train.rrd")
+    entities, scalars = read_recording(run / "train.rrd")
     loss_key = next(k for r in records for k in r if k.startswith("loss/"))
     for key in ("eval/success_rate", "train/episode_return", loss_key):
         logged = [(r["step"], float(r[key])) for r in records if key in r]
         assert sorted(scalars[key]) == sorted(logged), key
     assert "/samples/observation" in entities
-
-
-def _read_recording(path: Path) -> tuple[set[str], dict[str, list[tuple[int, float]]]]:
-    """A train.rrd read back with rerun's reader: every entity path, and each scalar entity's
-    (step, value) pairs by metric name."""
-    from rerun.chunk import RrdReader
-
-    entities: set[str] = set()
-    scalars: dict[str, list[tuple[int, float]]] = {}
-    for chunk in RrdReader(path).stream():
-        entities.add(chunk.entity_path)
-        batch = chunk.to_record_batch()
-        if "Scalars:scalars" in batch.schema.names and "step" in batch.schema.names:
-            steps, values = batch.column("step").to_pylist(), batch.column("Scalars:scalars").to_pylist()
-            pairs = zip(steps, values, strict=True)
-            scalars.setdefault(chunk.entity_path.lstrip("/"), []).extend((s, v[0]) for s, v in pairs)
-    return entities, scalars
 
 
 def test_state_observations_train_too(tmp_path: Path) -> None:

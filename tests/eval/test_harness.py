@@ -91,13 +91,9 @@ def test_bad_inputs_are_refused_clearly(run_dir: Path, tmp_path: Path, capsys: p
     assert not (tmp_path / "e.json").exists()
 
 
-def _entities(path: Path) -> set[str]:
-    from rerun.chunk import RrdReader
-
-    return {chunk.entity_path for chunk in RrdReader(path).stream()}
-
-
-def test_recording_verifies_and_holds_the_expected_entities(run_dir: Path, tmp_path: Path) -> None:
+def test_recording_verifies_and_holds_the_expected_entities(
+    run_dir: Path, tmp_path: Path, read_recording
+) -> None:
     import shutil
     import subprocess
 
@@ -106,7 +102,7 @@ def test_recording_verifies_and_holds_the_expected_entities(run_dir: Path, tmp_p
     out = record_run(
         RecordConfig(run=run_dir, out=tmp_path / "r.rrd", domain="readings:realistic", episodes=2)
     )
-    entities = _entities(out)
+    entities, _ = read_recording(out)
     expected = {
         "/agent/input",
         "/world/camera",
