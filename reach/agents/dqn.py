@@ -107,17 +107,19 @@ class DQNConfig:
     is added to the TD loss. Privileged labels at training time only: acting and
     evaluation use the images alone. Needs an env whose ``info`` carries ``fingertip`` and
     ``target`` (the arm tasks)."""
-    ema_tau: float = 0.0
+    ema_tau: float = 2e-4
     """Greedy policy from a Polyak average of the online weights (0: off, the online
     weights). After the n-th update ``ema = (1 - w) * ema + w * online`` with
     ``w = max(ema_tau, 1 / n)``: a plain mean of every update so far until ``1 / n`` falls to
-    ``ema_tau``, an exponential average of about the last ``2 / ema_tau`` updates after that.
-    Only ``act(eval_mode=True)`` uses it (periodic evaluations, ``reach eval``, ``reach
-    record``); exploration and the TD targets use the online and target nets, so a seeded
-    run trains the same with or without it. The greedy policy of one set of weights churns
-    from checkpoint to checkpoint on ``reach-3dof`` pixels (in-training evaluations of 86, 82
-    and 74% in a row); the mean of a run's last 6 to 10 periodic checkpoints (60k-100k env
-    steps) scored 6 to 9 points more than its last checkpoint (BENCHMARKS.md)."""
+    ``ema_tau``, an exponential average of about the last ``2 / ema_tau`` updates after that
+    (10,000 at the default: 40k env steps at ``train_freq`` 4). Only ``act(eval_mode=True)``
+    uses it (periodic evaluations, ``reach eval``, ``reach record``); exploration and the
+    TD targets use the online and target nets, so a seeded run trains the same with or
+    without it. Why: the greedy policy of one set of weights churns from checkpoint to
+    checkpoint (in-training evaluations of 86, 82 and 74% in a row on ``reach-3dof``
+    pixels). On ``sim`` pixels (3 seeds, 20 minutes) the averaged weights scored 97, 98 and
+    93% where the online weights of the same checkpoints scored 95, 95 and 83%
+    (BENCHMARKS.md, "Averaged weights")."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""

@@ -58,6 +58,7 @@ def _ours(cfg: BenchTrainConfig) -> dict[str, float]:
         n_step=1,
         munchausen_alpha=0.0,  # double DQN, as measured since 2026-12-14 (SB3 has no Munchausen)
         encoder="conv",  # the flattened conv encoder measured since 2026-12-14 (like SB3's NatureCNN)
+        ema_tau=0.0,  # no averaged greedy weights, as measured since 2026-12-14 (SB3 keeps none)
     )
     with tempfile.TemporaryDirectory() as tmp:
         out = train(

@@ -152,7 +152,7 @@ def test_averaged_weights_are_the_running_mean_then_an_exponential_average() -> 
 
 def test_averaged_weights_leave_training_unchanged_and_round_trip_in_checkpoints() -> None:
     batch = _state_batch()
-    plain, averaged = _agent(), _agent(ema_tau=0.01)
+    plain, averaged = _agent(ema_tau=0.0), _agent(ema_tau=0.01)
     obs = np.random.default_rng(1).normal(size=(16, 2)).astype(np.float32)
     for step in range(5):
         plain.step = averaged.step = step * 30

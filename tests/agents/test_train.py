@@ -21,7 +21,14 @@ from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import DQN, DQNConfig
 from reach.checkpoint import CheckpointError, load_checkpoint
 from reach.cli import main
-from reach.train import TrainConfig, aux_labels, check_agent_hyperparameters, make_agent, train
+from reach.train import (
+    TrainConfig,
+    aux_labels,
+    check_agent_hyperparameters,
+    make_agent,
+    saved_agent_values,
+    train,
+)
 
 TINY_DQN = DQNConfig(learning_starts=50, buffer_size=600, batch_size=16, target_update_interval=50)
 TINY_DDPG = DDPGConfig(learning_starts=50, buffer_size=600, batch_size=16, feature_dim=16, hidden=32)
@@ -205,6 +212,9 @@ def test_resume_refuses_other_agent_hyperparameters_and_reads_old_runs_as_they_r
         check_agent_hyperparameters(legacy, current, Path("c"))
     off = {"agent": "dqn", "dqn": {"gamma": 0.99, "munchausen_alpha": 0.0}}
     check_agent_hyperparameters(legacy, off, Path("c"))
+    # ... and without averaged greedy weights, so its checkpoints (no q_ema) still load.
+    assert saved_agent_values(legacy, "dqn")["ema_tau"] == 0.0
+    assert DQNConfig().ema_tau > 0
 
 
 def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
