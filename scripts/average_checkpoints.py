@@ -7,7 +7,9 @@ The screen behind ``--dqn.ema-tau`` (BENCHMARKS.md, "Averaged weights"): it take
 K ``step_*.pt`` files of a DQN run, averages the online network's floating-point tensors
 over them and writes the newest checkpoint with that network in place of its own (the
 target net, optimiser and counters are the newest one's), so ``reach eval`` scores the
-averaged weights' greedy policy. For runs trained without ``--dqn.ema-tau``.
+averaged weights' greedy policy. In a run trained with ``--dqn.ema-tau`` the mean also
+replaces the averaged weights that ``reach eval`` acts with, so K = 1 scores the newest
+checkpoint's online weights.
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ def average_last(run: Path, k: int) -> tuple[dict, list[Path]]:
     for name, tensor in q.items():
         if tensor.is_floating_point():
             q[name] = sum(s["agent_state"]["q"][name] for s in states) / k
+    if "q_ema" in newest["agent_state"]:  # what the greedy policy of an --dqn.ema-tau run acts with
+        newest["agent_state"]["q_ema"] = {name: t.clone() for name, t in q.items()}
     return newest, paths[-k:]
 
 

@@ -49,6 +49,19 @@ def test_the_last_k_online_networks_are_averaged_into_the_newest_checkpoint(tmp_
         assert not (tmp_path / f"k{k}.pt").exists()
 
 
+def test_in_a_run_with_averaged_weights_the_mean_replaces_them(tmp_path: Path) -> None:
+    mod = _script()
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    for step in (1, 2):
+        state = {"q": {"w": torch.full((2,), float(step))}, "q_ema": {"w": torch.zeros(2)}}
+        save_checkpoint({"agent_state": state, "step": step}, run / "checkpoints" / f"step_{step}.pt")
+    payload, _ = mod.average_last(run, 1)
+    torch.testing.assert_close(payload["agent_state"]["q_ema"]["w"], torch.full((2,), 2.0))
+    payload, _ = mod.average_last(run, 2)
+    torch.testing.assert_close(payload["agent_state"]["q_ema"]["w"], torch.full((2,), 1.5))
+
+
 def test_a_checkpoint_without_an_online_network_is_refused(tmp_path: Path) -> None:
     mod = _script()
     run = tmp_path / "run"
