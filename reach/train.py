@@ -240,6 +240,10 @@ class RunDir:
         """The newest checkpoint."""
         return self.checkpoints / "latest.pt"
 
+    def periodic(self) -> list[Path]:
+        """The periodic checkpoints ``step_N.pt``, oldest step first."""
+        return sorted(self.checkpoints.glob("step_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+
     def exact(self, step: int) -> Path:
         """The ``--exact-resume`` state saved with the checkpoint of ``step``."""
         return self.checkpoints / f"exact_{step}.npz"
@@ -320,7 +324,7 @@ def _save(
     for old in run.checkpoints.glob("exact_*.npz"):
         if old != run.exact(step):
             old.unlink(missing_ok=True)
-    periodic = sorted(run.checkpoints.glob("step_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    periodic = run.periodic()
     for old in periodic[: max(0, len(periodic) - keep)]:
         old.unlink(missing_ok=True)
     write_recording(run)

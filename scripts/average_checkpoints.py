@@ -15,26 +15,16 @@ checkpoint's online weights.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
 
 from reach.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-
-
-def periodic_checkpoints(run: Path) -> list[Path]:
-    """``RUN/checkpoints/step_N.pt`` in step order."""
-    found = [
-        (int(m.group(1)), p)
-        for p in (run / "checkpoints").glob("step_*.pt")
-        if (m := re.fullmatch(r"step_(\d+)\.pt", p.name))
-    ]
-    return [p for _, p in sorted(found)]
+from reach.train import RunDir
 
 
 def average_last(run: Path, k: int) -> tuple[dict, list[Path]]:
     """The newest checkpoint's payload with its online net replaced by the mean of the last ``k``."""
-    paths = periodic_checkpoints(run)
+    paths = RunDir(run).periodic()
     if k < 1 or k > len(paths):
         raise CheckpointError(f"K must be 1 to {len(paths)} (the periodic checkpoints in {run}), got {k}")
     states = [load_checkpoint(p) for p in paths[-k:]]
