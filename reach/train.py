@@ -384,12 +384,13 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
         "aux_weight": 0.0,
         "lr_end_factor": 1.0,
         "ema_tau": 0.0,
-    }
+    },
+    "ddpg": {"ema_tau": 0.0},
 }
 """What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no
 Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk; before
 session 9: no auxiliary loss; before session 10: a constant learning rate; before session
-12: no averaged weights)."""
+12: no averaged weights; DDPG runs before session 13: no averaged weights)."""
 
 
 def saved_agent_values(saved: dict[str, Any], agent: str) -> dict[str, Any]:

@@ -54,6 +54,14 @@ class DDPGConfig:
     """Random-shift augmentation pad (pixels); 0 turns it off."""
     channels: tuple[int, int, int] = (16, 32, 32)
     """Widths of the three conv layers (images only)."""
+    ema_tau: float = 0.0
+    """Greedy policy from a Polyak average of the encoder and actor weights (0: off, the
+    online weights), as ``--dqn.ema-tau``: after the n-th update ``ema = (1 - w) * ema + w *
+    online`` with ``w = max(ema_tau, 1 / n)``. Only ``act(eval_mode=True)`` uses it
+    (periodic evaluations, ``reach eval``, ``reach record``); exploration and the critic's
+    targets use the online networks, so a seeded run trains the same with or without it.
+    Off by default: for DDPG it is a screen (BENCHMARKS.md, "Averaged weights"), not a
+    measured default."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
@@ -83,6 +91,8 @@ class DDPGConfig:
         for name in ("std_start", "std_end", "std_clip"):
             if getattr(self, name) < 0:
                 raise ValueError(f"ddpg.{name}: must be >= 0, got {getattr(self, name)}")
+        if not 0 <= self.ema_tau < 1:
+            raise ValueError(f"ddpg.ema_tau: in [0, 1) (0: off), got {self.ema_tau}")
 
 
 class Actor(nn.Module):
@@ -163,6 +173,12 @@ class DDPG:
         self.actor = Actor(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic = Critic(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        # The averaged weights the greedy policy acts with (``ema_tau``), else the online ones.
+        self.policy_ema = (
+            copy.deepcopy(nn.ModuleDict({"encoder": self.encoder, "actor": self.actor})).requires_grad_(False)
+            if cfg.ema_tau > 0
+            else None
+        )
         self.encoder_opt = adam(self.encoder.parameters(), lr=cfg.learning_rate)
         self.actor_opt = adam(self.actor.parameters(), lr=cfg.learning_rate)
         self.critic_opt = adam(self.critic.parameters(), lr=cfg.learning_rate)
@@ -184,7 +200,10 @@ class DDPG:
         n = len(obs)
         if not eval_mode and self.step < self.cfg.learning_starts:
             return self._scale(self.rng.uniform(-1, 1, size=(n, self.action_dim)).astype(np.float32))
-        mu = self.actor(self.encoder(torch.as_tensor(obs, device=self.device))).cpu().numpy()
+        encoder, actor = self.encoder, self.actor
+        if eval_mode and self.policy_ema is not None:
+            encoder, actor = self.policy_ema["encoder"], self.policy_ema["actor"]
+        mu = actor(encoder(torch.as_tensor(obs, device=self.device))).cpu().numpy()
         if not eval_mode:
             mu = np.clip(mu + self.rng.normal(0.0, self.std(), size=mu.shape), -1.0, 1.0)
         return self._scale(mu.astype(np.float32))
@@ -229,6 +248,10 @@ class DDPG:
         self.actor_opt.step()
         soft_update(self.critic_target, self.critic, self.cfg.tau)
         self.updates += 1
+        if self.policy_ema is not None:
+            w = max(self.cfg.ema_tau, 1.0 / self.updates)
+            soft_update(self.policy_ema["encoder"], self.encoder, w)
+            soft_update(self.policy_ema["actor"], self.actor, w)
         return {
             "critic_loss": float(critic_loss.detach()),
             "actor_loss": float(actor_loss.detach()),
@@ -251,6 +274,7 @@ class DDPG:
             "updates": self.updates,
             "rng": self.rng.bit_generator.state,
             "torch_gen": self.torch_gen.get_state(),
+            **({"policy_ema": self.policy_ema.state_dict()} if self.policy_ema is not None else {}),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -260,3 +284,7 @@ class DDPG:
         self.step, self.updates = int(state["step"]), int(state["updates"])
         self.rng.bit_generator.state = state["rng"]
         self.torch_gen.set_state(state["torch_gen"])
+        if self.policy_ema is not None:
+            if "policy_ema" not in state:
+                raise ValueError("ddpg.ema_tau > 0 but the checkpoint holds no averaged weights (policy_ema)")
+            self.policy_ema.load_state_dict(state["policy_ema"])

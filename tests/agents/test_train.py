@@ -215,6 +215,10 @@ def test_resume_refuses_other_agent_hyperparameters_and_reads_old_runs_as_they_r
     # ... and without averaged greedy weights, so its checkpoints (no q_ema) still load.
     assert saved_agent_values(legacy, "dqn")["ema_tau"] == 0.0
     assert DQNConfig().ema_tau > 0
+    # An old DDPG run asked to resume with averaged weights is refused by name.
+    ddpg = {"agent": "ddpg", "ddpg": {"gamma": 0.95, "ema_tau": 0.001}}
+    with pytest.raises(CheckpointError, match=re.escape("--ddpg.ema-tau was 0.0, now 0.001")):
+        check_agent_hyperparameters({"ddpg": {"gamma": 0.95}}, ddpg, Path("c"))
 
 
 def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:

@@ -1,0 +1,84 @@
+"""DDPG's averaged greedy weights (``ema_tau``): the running mean then the exponential
+average, acting, unchanged training, checkpoints."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from reach.agents.ddpg import DDPG, DDPGConfig
+from reach.agents.replay import Batch
+
+
+def _agent(**overrides) -> DDPG:
+    obs_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+    action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+    cfg = DDPGConfig(batch_size=4, buffer_size=10, hidden=8, feature_dim=4, learning_starts=0, **overrides)
+    return DDPG(obs_space, action_space, cfg, 100, torch.device("cpu"), 0)
+
+
+def _batch() -> Batch:
+    rng = np.random.default_rng(0)
+    return Batch(
+        obs=rng.normal(size=(4, 3)).astype(np.float32),
+        action=rng.uniform(-1, 1, size=(4, 2)).astype(np.float32),
+        reward=np.array([1.0, 0.0, -0.5, 0.2], np.float32),
+        discount=np.array([0.9, 0.0, 0.9, 0.9], np.float32),
+        next_obs=rng.normal(size=(4, 3)).astype(np.float32),
+    )
+
+
+def _flat(*nets: torch.nn.Module) -> torch.Tensor:
+    return torch.cat([p.detach().flatten() for net in nets for p in net.parameters()])
+
+
+def test_averaged_policy_is_the_running_mean_then_an_exponential_average() -> None:
+    agent = _agent(ema_tau=0.25)  # 1 / n until n = 4, then weight 0.25
+    batch = _batch()
+    onlines, emas = [], []
+    for _ in range(6):
+        agent.update(batch)
+        onlines.append(_flat(agent.encoder, agent.actor))
+        emas.append(_flat(agent.policy_ema["encoder"], agent.policy_ema["actor"]))
+    for n in range(1, 5):
+        torch.testing.assert_close(emas[n - 1], torch.stack(onlines[:n]).mean(dim=0))
+    for n in (5, 6):
+        torch.testing.assert_close(emas[n - 1], 0.75 * emas[n - 2] + 0.25 * onlines[n - 1])
+    assert not torch.equal(emas[-1], onlines[-1])
+    # The greedy policy acts with the average, exploration with the online actor: push the
+    # average's output to one corner, which the online actor's mean does not reach.
+    obs = np.random.default_rng(1).normal(size=(8, 3)).astype(np.float32)
+    with torch.no_grad():
+        agent.policy_ema["actor"].policy[4].bias += 100.0
+        online_mu = agent.actor(agent.encoder(torch.as_tensor(obs))).numpy()
+    np.testing.assert_allclose(agent.act(obs, eval_mode=True), np.ones((8, 2)), atol=1e-6)
+    assert np.all(online_mu < 0.999)
+    agent.cfg = dataclasses.replace(agent.cfg, std_start=0.0, std_end=0.0)
+    np.testing.assert_allclose(agent.act(obs), online_mu, atol=1e-6)  # no noise: the online mean
+
+
+def test_averaged_policy_leaves_training_unchanged_and_round_trips_in_checkpoints() -> None:
+    plain, averaged = _agent(), _agent(ema_tau=0.01)
+    batch = _batch()
+    obs = np.random.default_rng(2).normal(size=(5, 3)).astype(np.float32)
+    for step in range(4):
+        plain.step = averaged.step = step * 10
+        assert plain.update(batch) == averaged.update(batch)
+        np.testing.assert_array_equal(plain.act(obs), averaged.act(obs))
+    torch.testing.assert_close(
+        _flat(plain.critic, plain.actor), _flat(averaged.critic, averaged.actor), rtol=0, atol=0
+    )
+    assert "policy_ema" not in plain.state_dict()
+    restored = _agent(ema_tau=0.01)
+    restored.load_state_dict(averaged.state_dict())
+    np.testing.assert_array_equal(restored.act(obs, eval_mode=True), averaged.act(obs, eval_mode=True))
+    assert not np.array_equal(averaged.act(obs, eval_mode=True), plain.act(obs, eval_mode=True))
+    with pytest.raises(ValueError, match="policy_ema"):
+        _agent(ema_tau=0.01).load_state_dict(plain.state_dict())
+    for value in (-0.1, 1.0):
+        with pytest.raises(ValueError, match=r"ddpg\.ema_tau"):
+            DDPGConfig(ema_tau=value).validate()
