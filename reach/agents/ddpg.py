@@ -60,8 +60,9 @@ class DDPGConfig:
     online`` with ``w = max(ema_tau, 1 / n)``. Only ``act(eval_mode=True)`` uses it
     (periodic evaluations, ``reach eval``, ``reach record``); exploration and the critic's
     targets use the online networks, so a seeded run trains the same with or without it.
-    Off by default: for DDPG it is a screen (BENCHMARKS.md, "Averaged weights"), not a
-    measured default."""
+    Off by default: on ``reach-3dof`` pixels (seed 1, 40 minutes) it scored 72% and 81%
+    where the online weights of the same checkpoints scored 71% and 83% (BENCHMARKS.md,
+    "DDPG from pixels, the whole machine per seed"): no gain, unlike DQN's."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""

@@ -1,4 +1,4 @@
-"""scripts/average_checkpoints.py: the mean of a run's last K periodic DQN checkpoints."""
+"""scripts/average_checkpoints.py: the mean of a run's last K periodic DQN or DDPG checkpoints."""
 
 from __future__ import annotations
 
@@ -62,10 +62,32 @@ def test_in_a_run_with_averaged_weights_the_mean_replaces_them(tmp_path: Path) -
     torch.testing.assert_close(payload["agent_state"]["q_ema"]["w"], torch.full((2,), 1.5))
 
 
-def test_a_checkpoint_without_an_online_network_is_refused(tmp_path: Path) -> None:
+def test_ddpg_encoder_and_actor_are_averaged_and_replace_the_averaged_policy(tmp_path: Path) -> None:
+    mod = _script()
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    for step in (1, 2, 3):
+        state = {
+            "encoder": {"w": torch.full((2,), float(step))},
+            "actor": {"b": torch.full((1,), 10.0 * step)},
+            "critic": {"c": torch.full((1,), float(step))},
+            "policy_ema": {"encoder.w": torch.zeros(2), "actor.b": torch.zeros(1)},
+        }
+        save_checkpoint({"agent_state": state, "step": step}, run / "checkpoints" / f"step_{step}.pt")
+    payload, _ = mod.average_last(run, 2)
+    agent = payload["agent_state"]
+    torch.testing.assert_close(agent["encoder"]["w"], torch.full((2,), 2.5))
+    torch.testing.assert_close(agent["actor"]["b"], torch.full((1,), 25.0))
+    torch.testing.assert_close(agent["critic"]["c"], torch.full((1,), 3.0))  # not the policy: the newest
+    assert set(agent["policy_ema"]) == {"encoder.w", "actor.b"}
+    torch.testing.assert_close(agent["policy_ema"]["encoder.w"], torch.full((2,), 2.5))
+    torch.testing.assert_close(agent["policy_ema"]["actor.b"], torch.full((1,), 25.0))
+
+
+def test_a_checkpoint_of_another_agent_is_refused(tmp_path: Path) -> None:
     mod = _script()
     run = tmp_path / "run"
     (run / "checkpoints").mkdir(parents=True)
     save_checkpoint({"agent_state": {"actor": {}}, "step": 1}, run / "checkpoints" / "step_1.pt")
-    with pytest.raises(mod.CheckpointError, match="not a DQN checkpoint"):
+    with pytest.raises(mod.CheckpointError, match="neither a DQN nor a DDPG checkpoint"):
         mod.average_last(run, 1)
