@@ -33,3 +33,23 @@ def _read_recording(path: Path) -> tuple[set[str], dict[str, list[tuple[int, flo
 def read_recording():
     """:func:`_read_recording`: an .rrd file's entity paths and its scalars' (step, value) pairs."""
     return _read_recording
+
+
+def _check_running_mean_then_average(onlines: list, averages: list, tau: float) -> None:
+    """Averaged weights after updates 1..n (flat tensors) against the online ones: the plain
+    mean of every update so far while ``1 / n >= tau``, then ``(1 - tau) * previous + tau *
+    online``; and never equal to the newest online weights."""
+    import torch
+
+    for n, average in enumerate(averages, start=1):
+        if 1.0 / n >= tau:
+            torch.testing.assert_close(average, torch.stack(onlines[:n]).mean(dim=0))
+        else:
+            torch.testing.assert_close(average, (1 - tau) * averages[n - 2] + tau * onlines[n - 1])
+    assert not torch.equal(averages[-1], onlines[-1])
+
+
+@pytest.fixture
+def check_running_mean_then_average():
+    """:func:`_check_running_mean_then_average`, for the agents' ``ema_tau``."""
+    return _check_running_mean_then_average

@@ -36,7 +36,9 @@ def _flat(*nets: torch.nn.Module) -> torch.Tensor:
     return torch.cat([p.detach().flatten() for net in nets for p in net.parameters()])
 
 
-def test_averaged_policy_is_the_running_mean_then_an_exponential_average() -> None:
+def test_averaged_policy_is_the_running_mean_then_an_exponential_average(
+    check_running_mean_then_average,
+) -> None:
     agent = _agent(ema_tau=0.25)  # 1 / n until n = 4, then weight 0.25
     batch = _batch()
     onlines, emas = [], []
@@ -44,11 +46,7 @@ def test_averaged_policy_is_the_running_mean_then_an_exponential_average() -> No
         agent.update(batch)
         onlines.append(_flat(agent.encoder, agent.actor))
         emas.append(_flat(agent.policy_ema["encoder"], agent.policy_ema["actor"]))
-    for n in range(1, 5):
-        torch.testing.assert_close(emas[n - 1], torch.stack(onlines[:n]).mean(dim=0))
-    for n in (5, 6):
-        torch.testing.assert_close(emas[n - 1], 0.75 * emas[n - 2] + 0.25 * onlines[n - 1])
-    assert not torch.equal(emas[-1], onlines[-1])
+    check_running_mean_then_average(onlines, emas, 0.25)
     # The greedy policy acts with the average, exploration with the online actor: push the
     # average's output to one corner, which the online actor's mean does not reach.
     obs = np.random.default_rng(1).normal(size=(8, 3)).astype(np.float32)

@@ -123,7 +123,9 @@ def _flat(net: torch.nn.Module) -> torch.Tensor:
     return torch.cat([p.detach().flatten() for p in net.parameters()])
 
 
-def test_averaged_weights_are_the_running_mean_then_an_exponential_average() -> None:
+def test_averaged_weights_are_the_running_mean_then_an_exponential_average(
+    check_running_mean_then_average,
+) -> None:
     batch = _state_batch()
     agent = _agent(ema_tau=0.25)  # 1 / n until n = 4, then weight 0.25
     onlines, emas = [], []
@@ -131,11 +133,7 @@ def test_averaged_weights_are_the_running_mean_then_an_exponential_average() -> 
         agent.update(batch)
         onlines.append(_flat(agent.q))
         emas.append(_flat(agent.q_ema))
-    for n in range(1, 5):  # a plain mean of the first n updates' weights
-        torch.testing.assert_close(emas[n - 1], torch.stack(onlines[:n]).mean(dim=0))
-    for n in (5, 6):
-        torch.testing.assert_close(emas[n - 1], 0.75 * emas[n - 2] + 0.25 * onlines[n - 1])
-    assert not torch.equal(emas[-1], onlines[-1])
+    check_running_mean_then_average(onlines, emas, 0.25)
     # The greedy policy acts with the average; exploration with the online net. Make the
     # average prefer an action the online net never picks first, so the two cannot agree.
     obs = np.random.default_rng(0).normal(size=(64, 2)).astype(np.float32)
