@@ -13,7 +13,14 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.encoders import adam, is_image_space, linear_schedule, make_encoder, soft_update
+from reach.agents.encoders import (
+    adam,
+    is_image_space,
+    linear_schedule,
+    make_encoder,
+    soft_update,
+    update_average,
+)
 from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
 
@@ -174,12 +181,10 @@ class DDPG:
         self.actor = Actor(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic = Critic(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        # The averaged weights the greedy policy acts with (``ema_tau``), else the online ones.
-        self.policy_ema = (
-            copy.deepcopy(nn.ModuleDict({"encoder": self.encoder, "actor": self.actor})).requires_grad_(False)
-            if cfg.ema_tau > 0
-            else None
-        )
+        # The greedy policy's networks (the online modules themselves) and their average
+        # (``ema_tau``), which ``act(eval_mode=True)`` uses when there is one.
+        self.policy = nn.ModuleDict({"encoder": self.encoder, "actor": self.actor})
+        self.policy_ema = copy.deepcopy(self.policy).requires_grad_(False) if cfg.ema_tau > 0 else None
         self.encoder_opt = adam(self.encoder.parameters(), lr=cfg.learning_rate)
         self.actor_opt = adam(self.actor.parameters(), lr=cfg.learning_rate)
         self.critic_opt = adam(self.critic.parameters(), lr=cfg.learning_rate)
@@ -201,10 +206,8 @@ class DDPG:
         n = len(obs)
         if not eval_mode and self.step < self.cfg.learning_starts:
             return self._scale(self.rng.uniform(-1, 1, size=(n, self.action_dim)).astype(np.float32))
-        encoder, actor = self.encoder, self.actor
-        if eval_mode and self.policy_ema is not None:
-            encoder, actor = self.policy_ema["encoder"], self.policy_ema["actor"]
-        mu = actor(encoder(torch.as_tensor(obs, device=self.device))).cpu().numpy()
+        policy = self.policy_ema if eval_mode and self.policy_ema is not None else self.policy
+        mu = policy["actor"](policy["encoder"](torch.as_tensor(obs, device=self.device))).cpu().numpy()
         if not eval_mode:
             mu = np.clip(mu + self.rng.normal(0.0, self.std(), size=mu.shape), -1.0, 1.0)
         return self._scale(mu.astype(np.float32))
@@ -250,9 +253,7 @@ class DDPG:
         soft_update(self.critic_target, self.critic, self.cfg.tau)
         self.updates += 1
         if self.policy_ema is not None:
-            w = max(self.cfg.ema_tau, 1.0 / self.updates)
-            soft_update(self.policy_ema["encoder"], self.encoder, w)
-            soft_update(self.policy_ema["actor"], self.actor, w)
+            update_average(self.policy_ema, self.policy, self.cfg.ema_tau, self.updates)
         return {
             "critic_loss": float(critic_loss.detach()),
             "actor_loss": float(actor_loss.detach()),

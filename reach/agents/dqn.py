@@ -22,6 +22,7 @@ from reach.agents.encoders import (
     linear_schedule,
     make_encoder,
     soft_update,
+    update_average,
 )
 from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
@@ -341,7 +342,7 @@ class DQN:
             soft_update(self.q_target, self.q, 1.0)
             self._last_target_step = self.step
         if self.q_ema is not None:
-            soft_update(self.q_ema, self.q, max(self.cfg.ema_tau, 1.0 / self.updates))
+            update_average(self.q_ema, self.q, self.cfg.ema_tau, self.updates)
         return {
             "loss": float(td_loss.detach()),
             "q_mean": float(q.detach().mean()),

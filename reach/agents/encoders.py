@@ -172,6 +172,13 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     torch._foreach_lerp_(targets, sources, tau)  # one call for all tensors: no per-tensor dispatch
 
 
+def update_average(average: nn.Module, source: nn.Module, tau: float, updates: int) -> None:
+    """The agents' averaged greedy weights (``ema_tau``) after their ``updates``-th update:
+    :func:`soft_update` by ``max(tau, 1 / updates)``, a plain mean of every update so far until
+    ``1 / updates`` falls to ``tau``, an exponential average after that."""
+    soft_update(average, source, max(tau, 1.0 / updates))
+
+
 def adam(params, lr: float) -> torch.optim.Adam:
     """Adam with the fused kernel (CPU and CUDA): one pass over all parameters per step.
 
