@@ -124,7 +124,11 @@ def test_resume_after_kill_continues_the_step_count(tmp_path: Path) -> None:
     ]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ})
     deadline = time.time() + 120
-    while time.time() < deadline and not (out / "checkpoints" / "step_200.pt").exists():
+    # step_N.pt is written before latest.pt: once a step_N.pt with N >= 300 exists (the
+    # oldest are pruned), latest.pt holds step 200 or later.
+    while time.time() < deadline and not any(
+        int(p.stem.split("_")[1]) >= 300 for p in (out / "checkpoints").glob("step_*.pt")
+    ):
         time.sleep(0.2)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
