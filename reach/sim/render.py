@@ -8,7 +8,10 @@ never carries a GL context across, and a pickled renderer drops its context.
 
 from __future__ import annotations
 
+import hashlib
 import os
+import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -59,30 +62,108 @@ class RenderSettings:
                 raise ValueError(f"image {name} must be a positive integer, got {value!r}")
 
 
-class MujocoRenderer:
-    """MuJoCo offscreen render of ``(model, data)`` from a fixed camera."""
+def model_fingerprint(model: mujoco.MjModel) -> str:
+    """Digest of the whole compiled model (``mj_saveModel`` bytes): equal digests, equal models."""
+    buf = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
+    mujoco.mj_saveModel(model, None, buf)
+    return hashlib.blake2b(buf.tobytes(), digest_size=16).hexdigest()
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, settings: RenderSettings):
+
+@dataclass
+class _Shared:
+    """One GL context that several renderers of equal models render through."""
+
+    renderer: mujoco.Renderer
+    users: int
+
+
+class _ContextPool:
+    """This process's shared GL contexts, keyed by render settings and model fingerprint.
+
+    Each context costs about 85 ms to make and, more to the point, a process with 16 envs
+    each holding its own context rendered at 0.66x the speed of one env (mjr_render 0.34
+    against 0.20 ms, `reach bench env` machine): every context has its own framebuffers,
+    textures and meshes, so the caches go cold at each switch. Envs whose models are equal
+    byte for byte draw the same textures and meshes, so one context serves them all: 16
+    envs then ran at 0.93x one env. A pool inherited through fork belongs to the parent
+    and is dropped, never freed, in the child.
+    """
+
+    def __init__(self) -> None:
+        self.pid = os.getpid()
+        self.entries: dict[tuple, _Shared] = {}
+
+    def _here(self) -> dict[tuple, _Shared]:
+        if self.pid != os.getpid():
+            self.pid, self.entries = os.getpid(), {}
+        return self.entries
+
+    def acquire(self, key: tuple, make: Callable[[], mujoco.Renderer]) -> mujoco.Renderer:
+        """The context for ``key``, made with ``make`` if this process has none yet."""
+        entries = self._here()
+        entry = entries.get(key)
+        if entry is None:
+            entry = entries[key] = _Shared(make(), 0)
+        entry.users += 1
+        return entry.renderer
+
+    def release(self, key: tuple) -> None:
+        """One user fewer; the last one frees the context."""
+        entries = self._here()
+        entry = entries.get(key)
+        if entry is None:
+            return
+        entry.users -= 1
+        if entry.users <= 0:
+            del entries[key]
+            entry.renderer.close()
+
+    def __len__(self) -> int:
+        return len(self._here())
+
+
+CONTEXTS = _ContextPool()
+
+
+class MujocoRenderer:
+    """MuJoCo offscreen render of ``(model, data)`` from a fixed camera.
+
+    ``share_context``: render through the process's shared context for an equal model (see
+    :class:`_ContextPool`). Only for renderers that never rewrite their model after the
+    first render (the ``sim`` domain): an appearance domain changes colours, textures and
+    texture bindings per episode, and MuJoCo's GL state after such changes can differ from
+    a fresh context's (see :func:`reach.vision.apply.apply`), so those keep their own.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        settings: RenderSettings,
+        share_context: bool = False,
+    ):
         settings.validate()
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, settings.camera) < 0:
+        camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, settings.camera)
+        if camera_id < 0:
             raise ValueError(f"model has no camera named {settings.camera!r}")
         self.model = model
         self.data = data
         self.settings = settings
+        self.share_context = share_context
         # The MjrContext reads these when it is created; size the buffer to the image.
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, settings.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, settings.height)
         model.vis.quality.offsamples = 0
         model.vis.quality.shadowsize = settings.shadow_size if settings.shadows else 0
+        self._camera_id = camera_id
         self._option: mujoco.MjvOption | None = None
+        self._camera: mujoco.MjvCamera | None = None
         self._renderer: mujoco.Renderer | None = None
+        self._key: tuple | None = None
+        self._release: weakref.finalize | None = None
         self._pid: int | None = None
 
-    def _context(self) -> mujoco.Renderer:
-        if self._renderer is not None and self._pid == os.getpid():
-            return self._renderer
-        # A context inherited through fork belongs to the parent: drop it, never free it here.
-        self._renderer = None
+    def _make_context(self) -> mujoco.Renderer:
         backend = os.environ.get("MUJOCO_GL", "<unset>")
         try:
             renderer = mujoco.Renderer(self.model, self.settings.height, self.settings.width)
@@ -90,13 +171,33 @@ class MujocoRenderer:
             raise RenderBackendError(
                 f"MuJoCo offscreen rendering failed with MUJOCO_GL={backend}: {exc}. {GL_HELP}"
             ) from exc
-        option = mujoco.MjvOption()
-        option.sitegroup[:] = 0  # sites are markers for code, not part of the scene
         flags = renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.settings.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.settings.reflections
         flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = self.settings.skybox
-        self._renderer, self._option, self._pid = renderer, option, os.getpid()
+        return renderer
+
+    def _context(self) -> mujoco.Renderer:
+        if self._renderer is not None and self._pid == os.getpid():
+            return self._renderer
+        # A context inherited through fork belongs to the parent: drop it, never free it here.
+        self._renderer, self._key = None, None
+        if self.share_context:
+            key = (self.settings, model_fingerprint(self.model))
+            renderer = CONTEXTS.acquire(key, self._make_context)
+            self._key = key
+            # An env dropped without close() still gives its share back when collected.
+            self._release = weakref.finalize(self, CONTEXTS.release, key)
+            self._release.atexit = False
+        else:
+            renderer = self._make_context()
+        option = mujoco.MjvOption()
+        option.sitegroup[:] = 0  # sites are markers for code, not part of the scene
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        camera.fixedcamid = self._camera_id
+        self._renderer, self._option, self._camera = renderer, option, camera
+        self._pid = os.getpid()
         return renderer
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -106,6 +207,10 @@ class MujocoRenderer:
         """Send rewritten ``model.tex_data`` to the GPU (a context made later reads it anyway)."""
         if not texture_ids or self._renderer is None or self._pid != os.getpid():
             return
+        if self._key is not None:  # a shared context holds the old pixels for other users
+            self.close()
+            self.share_context = False
+            return
         self._renderer._gl_context.make_current()  # mujoco.Renderer keeps these private
         for tex in texture_ids:
             mujoco.mjr_uploadTexture(self.model, self._renderer._mjr_context, tex)
@@ -113,16 +218,29 @@ class MujocoRenderer:
     def render(self) -> np.ndarray:
         """Render the current state of ``data``."""
         renderer = self._context()
-        renderer.update_scene(self.data, camera=self.settings.camera, scene_option=self._option)
+        # This renderer's own model, not the context's: a shared context only holds the
+        # textures and meshes, which equal models have in common.
+        mujoco.mjv_updateScene(
+            self.model,
+            self.data,
+            self._option,
+            None,
+            self._camera,
+            mujoco.mjtCatBit.mjCAT_ALL,
+            renderer.scene,
+        )
         return renderer.render()
 
     def close(self) -> None:
         """Free the GL context (only in the process that created it)."""
         if self._renderer is not None and self._pid == os.getpid():
-            self._renderer.close()
-        self._renderer = None
+            if self._release is not None:
+                self._release()  # runs CONTEXTS.release once
+            else:
+                self._renderer.close()
+        self._renderer, self._key, self._release = None, None, None
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
-        state.update(_renderer=None, _option=None, _pid=None)
+        state.update(_renderer=None, _option=None, _camera=None, _key=None, _release=None, _pid=None)
         return state

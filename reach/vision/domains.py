@@ -127,7 +127,7 @@ def _need_arm(target: RenderTarget, name: str) -> ArmPhysics:
 
 def _sim(target: RenderTarget) -> Renderer:
     settings = RenderSettings(width=target.width, height=target.height, camera=target.camera)
-    return MujocoRenderer(target.model, target.data, settings)
+    return MujocoRenderer(target.model, target.data, settings, share_context=True)
 
 
 def _synthetic(target: RenderTarget) -> Renderer:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import itertools
 import json
 import pickle
@@ -14,6 +15,7 @@ from gymnasium.utils.env_checker import check_env
 
 from reach.sim import TASKS, make_env
 from reach.sim.registry import UnknownNameError
+from reach.sim.render import CONTEXTS
 
 SIZE = 32
 COMBOS = list(itertools.product(TASKS, ["pixels", "state"], ["discrete", "continuous"]))
@@ -274,3 +276,70 @@ def test_set_state_refuses_another_model() -> None:
     other.reset(seed=0)
     with pytest.raises(ValueError, match="physics state"):
         other.set_state(state.get_state())
+
+
+def _frames_of(envs: list[gym.Env], steps: int) -> np.ndarray:
+    """Every env's frames, the envs stepped in turn (as a vector env's worker steps them)."""
+    frames = [np.stack([env.reset(seed=10 + i)[0] for i, env in enumerate(envs)])]
+    for i, env in enumerate(envs):
+        env.action_space.seed(i)
+    for _ in range(steps):
+        row = []
+        for env in envs:
+            obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            row.append(env.reset()[0] if terminated or truncated else obs)
+        frames.append(np.stack(row))
+    return np.stack(frames)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_sim_envs_share_one_context_and_render_as_alone(task: str) -> None:
+    """Envs of equal models in one process render through one GL context, with the images
+    each would render through a context of its own."""
+    before = len(CONTEXTS)
+    shared = [_make(task, "pixels", "continuous", max_steps=30) for _ in range(3)]
+    own = [_make(task, "pixels", "continuous", max_steps=30) for _ in range(3)]
+    for env in own:
+        env.unwrapped._renderer.share_context = False
+    a = _frames_of(shared, 70)
+    contexts = {id(env.unwrapped._renderer._renderer) for env in shared}
+    if task.startswith("reach-"):  # dm_control writes each episode's target into its model
+        assert len(contexts) == 1
+    b = _frames_of(own, 70)
+    assert len({id(env.unwrapped._renderer._renderer) for env in own}) == 3
+    assert a.std() > 0
+    np.testing.assert_array_equal(a, b)
+    for env in shared + own:
+        env.close()
+    assert len(CONTEXTS) == before, "the last env to close frees the shared context"
+
+
+def test_contexts_are_shared_only_between_equal_models_and_settings() -> None:
+    before = len(CONTEXTS)
+    envs = [
+        _make("reach-3dof", "pixels", "discrete"),
+        _make("reach-3dof", "pixels", "discrete"),
+        make_env("reach-3dof", obs_mode="pixels", image_size=SIZE + 8),
+        _make("reach-2dof", "pixels", "discrete"),
+        _make("reach-3dof", "pixels", "discrete", domain="realistic"),
+    ]
+    for env in envs:
+        env.reset(seed=0)
+    # the two equal reach-3dof envs share; the realistic domain keeps a context of its own
+    assert len(CONTEXTS) == before + 3
+    envs[0].close()
+    assert len(CONTEXTS) == before + 3
+    assert envs[1].reset(seed=1)[0].std() > 0  # the remaining user still renders
+    for env in envs[1:]:
+        env.close()
+    assert len(CONTEXTS) == before
+
+
+def test_an_env_dropped_without_close_gives_its_context_back() -> None:
+    before = len(CONTEXTS)
+    env = _make("reach-3dof", "pixels", "discrete")
+    env.reset(seed=0)
+    assert len(CONTEXTS) == before + 1
+    del env
+    gc.collect()
+    assert len(CONTEXTS) == before
