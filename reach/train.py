@@ -189,11 +189,26 @@ def replay_action_dtype(space: gym.spaces.Space) -> np.dtype:
     return np.dtype(space.dtype)
 
 
+def build_agent(
+    agent_cfg: DQNConfig | DDPGConfig,
+    task: str,
+    obs_space: gym.spaces.Space,
+    action_space: gym.spaces.Space,
+    steps: int,
+    device: torch.device,
+    seed: int,
+) -> DQN | DDPG:
+    """The agent of ``agent_cfg`` for ``task``'s spaces (training and evaluation alike)."""
+    if isinstance(agent_cfg, DDPGConfig):
+        return DDPG(obs_space, action_space, agent_cfg, steps, device, seed)
+    n_joints = getattr(get_task(task).config, "n_joints", None) or 0
+    return DQN(obs_space, action_space, agent_cfg, steps, device, seed, n_joints)
+
+
 def make_agent(cfg: TrainConfig, obs_space: gym.spaces.Space, action_space: gym.spaces.Space) -> DQN | DDPG:
     """The configured agent for these spaces."""
     device = pick_device(cfg.device)
-    cls = DQN if cfg.agent == "dqn" else DDPG
-    return cls(obs_space, action_space, cfg.agent_config, cfg.steps, device, cfg.seed)
+    return build_agent(cfg.agent_config, cfg.task, obs_space, action_space, cfg.steps, device, cfg.seed)
 
 
 def evaluate(
@@ -330,15 +345,20 @@ def _save(
     write_recording(run)
 
 
-def aux_labels(info: dict[str, Any]) -> np.ndarray:
+def aux_labels(info: dict[str, Any], links: bool = False) -> np.ndarray:
     """Labels of the auxiliary localization loss from a vector env's ``info``: fingertip xy
-    and target xy per env, ``(num_envs, 4)`` float32."""
+    and target xy per env, ``(num_envs, 4)`` float32; with ``links``, then the cosine and
+    sine of each link's absolute angle (the cumulative joint angles), ``(num_envs, 4 + 2n)``."""
     try:
         parts = [np.asarray(info[key], dtype=np.float32)[:, :2] for key in ("fingertip", "target")]
+        if links:
+            absolute = np.cumsum(np.asarray(info["joint_angles"], dtype=np.float64), axis=1)
+            pairs = np.stack([np.cos(absolute), np.sin(absolute)], axis=2)
+            parts.append(pairs.reshape(len(absolute), -1).astype(np.float32))
     except KeyError as exc:
         raise ValueError(
             f"dqn.aux_weight: the env's info has no {exc.args[0]!r}; the auxiliary localization "
-            "loss needs the arm tasks' fingertip and target positions"
+            "loss needs the arm tasks' fingertip and target positions (and joint angles)"
         ) from None
     return np.concatenate(parts, axis=1)
 
@@ -382,6 +402,7 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
         "encoder": "conv",
         "feature_dim": 0,
         "aux_weight": 0.0,
+        "aux_links": False,
         "lr_end_factor": 1.0,
         "ema_tau": 0.0,
     },
@@ -474,6 +495,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         aux_dim=agent.aux_dim if isinstance(agent, DQN) else 0,
     )
     labelled = replay.aux_dim > 0
+    links = labelled and isinstance(agent, DQN) and agent.cfg.aux_links
     print(
         f"reach train: {cfg.agent} on {cfg.task}/{cfg.domain}, {cfg.steps} steps, {cfg.num_envs} env(s), "
         f"device {agent.device}, {threads} torch thread(s); replay {replay.capacity} frames = "
@@ -481,7 +503,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     )
     # Resets are seeded from (seed, step): a resumed run starts its envs deterministically.
     obs, reset_info = envs.reset(seed=cfg.seed * 1_000_003 + step)
-    obs_aux = aux_labels(reset_info) if labelled else None
+    obs_aux = aux_labels(reset_info, links) if labelled else None
     rng = np.random.default_rng(cfg.seed)
     autoreset = np.zeros(cfg.num_envs, dtype=np.bool_)
     ep_return = np.zeros(cfg.num_envs)
@@ -535,7 +557,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             else:
                 next_obs, reward, terminated, truncated, info = envs.step(actions)
             valid = ~autoreset
-            next_aux = aux_labels(info) if labelled else None
+            next_aux = aux_labels(info, links) if labelled else None
             replay.add(obs, actions, reward, next_obs, terminated, truncated, valid, obs_aux, next_aux)
             ep_return += np.where(valid, reward, 0.0)
             done = valid & (terminated | truncated)

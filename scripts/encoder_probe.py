@@ -100,6 +100,7 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     torch.set_num_threads(2)
     with torch.no_grad():
         pred = torch.cat([agent.q.aux(agent.q.encoder(chunk)) for chunk in x.split(512)])
+    pred = pred[:, :4]  # fingertip and target xy come first; with aux_links, link directions follow
     per_frame = frame_errors(pred, y)
     err, med = per_frame.mean(dim=0), per_frame.median(dim=0).values
     step = load_checkpoint(ck)["step"]

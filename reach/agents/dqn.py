@@ -28,7 +28,20 @@ from reach.agents.replay import Batch
 from reach.vision.augment import random_shift_hwc
 
 AUX_DIM = 4
-"""Labels of the auxiliary localization loss: fingertip x, y and target x, y (metres)."""
+"""Labels of the auxiliary localization loss: fingertip x, y and target x, y (metres); with
+``aux_links``, two more per joint (see :func:`aux_dim`)."""
+
+
+def aux_dim(cfg: DQNConfig, n_joints: int) -> int:
+    """Width of the auxiliary labels: 0 without the loss, else :data:`AUX_DIM` plus, with
+    ``aux_links``, the cosine and sine of each link's absolute angle."""
+    if cfg.aux_weight <= 0:
+        return 0
+    if not cfg.aux_links:
+        return AUX_DIM
+    if n_joints < 1:
+        raise ValueError("dqn.aux_links: needs an arm task (the number of joints is unknown)")
+    return AUX_DIM + 2 * n_joints
 
 
 AUX_NEEDS_IMAGES = "dqn.aux_weight: the auxiliary localization loss is for image observations"
@@ -108,6 +121,12 @@ class DQNConfig:
     is added to the TD loss. Privileged labels at training time only: acting and
     evaluation use the images alone. Needs an env whose ``info`` carries ``fingertip`` and
     ``target`` (the arm tasks)."""
+    aux_links: bool = False
+    """With ``aux_weight``: also regress each link's direction (cosine and sine of its
+    absolute angle, from ``info["joint_angles"]``). Which joint move brings the fingertip
+    nearer depends on where the joints are, not only on the fingertip and the target; in
+    ``sim`` the TD loss finds the links by itself, behind an appearance randomisation it
+    may not."""
     ema_tau: float = 2e-4
     """Greedy policy from a Polyak average of the online weights (0: off, the online
     weights). After the n-th update ``ema = (1 - w) * ema + w * online`` with
@@ -234,6 +253,7 @@ class DQN:
         total_steps: int,
         device: torch.device,
         seed: int,
+        n_joints: int = 0,
     ) -> None:
         if not isinstance(action_space, gym.spaces.Discrete):
             raise ValueError(f"DQN needs a Discrete action space, got {action_space}")
@@ -244,7 +264,7 @@ class DQN:
         self.images = is_image_space(obs_space)
         if cfg.aux_weight > 0 and not self.images:
             raise ValueError(AUX_NEEDS_IMAGES)
-        self.aux_dim = AUX_DIM if cfg.aux_weight > 0 else 0
+        self.aux_dim = aux_dim(cfg, n_joints)
         self.q = QNetwork(
             obs_space,
             self.n_actions,

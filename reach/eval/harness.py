@@ -76,9 +76,9 @@ def agent_for(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) -
     if key not in _AGENTS:
         import torch
 
-        from reach.agents.ddpg import DDPG, DDPGConfig
-        from reach.agents.dqn import DQN, DQNConfig
-        from reach.train import saved_agent_values
+        from reach.agents.ddpg import DDPGConfig
+        from reach.agents.dqn import DQNConfig
+        from reach.train import build_agent, saved_agent_values
 
         torch.set_num_threads(1)
         state = load_checkpoint(Path(checkpoint))
@@ -86,11 +86,12 @@ def agent_for(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) -
         values = {
             k: tuple(v) if isinstance(v, list) else v for k, v in saved_agent_values(config, name).items()
         }
-        cls, cfg_cls = (DQN, DQNConfig) if name == "dqn" else (DDPG, DDPGConfig)
-        agent = cls(
+        cfg_cls = DQNConfig if name == "dqn" else DDPGConfig
+        agent = build_agent(
+            cfg_cls(**values),
+            config["task"],
             env.observation_space,
             env.action_space,
-            cfg_cls(**values),
             config["steps"],
             torch.device("cpu"),
             0,

@@ -18,9 +18,10 @@ import pytest
 import torch
 
 from reach.agents.ddpg import DDPG, DDPGConfig
-from reach.agents.dqn import DQN, DQNConfig
+from reach.agents.dqn import DQN, DQNConfig, aux_dim
 from reach.checkpoint import CheckpointError, load_checkpoint
 from reach.cli import main
+from reach.sim import make_env
 from reach.train import (
     TrainConfig,
     aux_labels,
@@ -363,6 +364,41 @@ def test_auxiliary_labels_come_from_the_info_and_are_refused_without_positions()
     assert aux_labels(info).dtype == np.float32
     with pytest.raises(ValueError, match="has no 'fingertip'"):
         aux_labels({"distance": np.zeros(2)})
+    with pytest.raises(ValueError, match="has no 'joint_angles'"):
+        aux_labels(info, links=True)
+
+
+def test_link_labels_are_the_directions_of_the_arm_links() -> None:
+    """``aux_links`` adds (cos, sin) of each link's absolute angle: by hand for one pose, and
+    against the link vectors of the simulated arm for another."""
+    info = {
+        "fingertip": np.zeros((1, 2)),
+        "target": np.zeros((1, 2)),
+        "joint_angles": np.array([[0.0, np.pi / 2, -np.pi / 2]]),
+    }
+    np.testing.assert_allclose(aux_labels(info, links=True)[0, 4:], [1, 0, 0, 1, 1, 0], atol=1e-7)
+    env = make_env("reach-3dof", obs_mode="state")
+    _, info = env.reset(seed=3)
+    joints = env.unwrapped.physics.joint_xy()
+    links = np.diff(joints, axis=0)
+    links /= np.linalg.norm(links, axis=1, keepdims=True)
+    batch = {k: np.asarray(info[k])[None] for k in ("fingertip", "target", "joint_angles")}
+    labels = aux_labels(batch, links=True)[0]
+    np.testing.assert_allclose(labels[:2], joints[-1], atol=1e-6)
+    np.testing.assert_allclose(labels[4:].reshape(3, 2), links, atol=1e-6)
+    env.close()
+
+
+def test_link_labels_widen_the_head_and_train_end_to_end(tmp_path: Path) -> None:
+    dqn = dataclasses.replace(TINY_DQN, aux_weight=1.0, aux_links=True)
+    cfg = _cfg(tmp_path, dqn=dqn, steps=120)
+    env = make_env("reach-3dof", obs_mode="pixels", image_size=cfg.image_size)
+    assert make_agent(cfg, env.observation_space, env.action_space).aux_dim == 4 + 2 * 3
+    env.close()
+    train(cfg)
+    assert any("loss/aux_mse" in m for m in _metrics_without_timing(cfg.out))
+    with pytest.raises(ValueError, match="aux_links: needs an arm task"):
+        aux_dim(dqn, 0)
 
 
 def test_auxiliary_loss_on_state_observations_is_refused_before_the_run_exists(tmp_path: Path) -> None:
