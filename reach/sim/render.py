@@ -159,8 +159,7 @@ class MujocoRenderer:
         self._option: mujoco.MjvOption | None = None
         self._camera: mujoco.MjvCamera | None = None
         self._renderer: mujoco.Renderer | None = None
-        self._key: tuple | None = None
-        self._release: weakref.finalize | None = None
+        self._release: weakref.finalize | None = None  # set while on a shared context
         self._pid: int | None = None
 
     def _make_context(self) -> mujoco.Renderer:
@@ -177,15 +176,20 @@ class MujocoRenderer:
         flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = self.settings.skybox
         return renderer
 
+    def _forget(self) -> None:
+        """Drop the context without freeing it (after a fork it is the parent's); a detached
+        release no longer runs when this renderer is collected."""
+        if self._release is not None:
+            self._release.detach()
+        self._renderer, self._release = None, None
+
     def _context(self) -> mujoco.Renderer:
         if self._renderer is not None and self._pid == os.getpid():
             return self._renderer
-        # A context inherited through fork belongs to the parent: drop it, never free it here.
-        self._renderer, self._key = None, None
+        self._forget()  # a context inherited through fork belongs to the parent
         if self.share_context:
             key = (self.settings, model_fingerprint(self.model))
             renderer = CONTEXTS.acquire(key, self._make_context)
-            self._key = key
             # An env dropped without close() still gives its share back when collected.
             self._release = weakref.finalize(self, CONTEXTS.release, key)
             self._release.atexit = False
@@ -207,7 +211,7 @@ class MujocoRenderer:
         """Send rewritten ``model.tex_data`` to the GPU (a context made later reads it anyway)."""
         if not texture_ids or self._renderer is None or self._pid != os.getpid():
             return
-        if self._key is not None:  # a shared context holds the old pixels for other users
+        if self._release is not None:  # a shared context holds the old pixels for other users
             self.close()
             self.share_context = False
             return
@@ -238,9 +242,9 @@ class MujocoRenderer:
                 self._release()  # runs CONTEXTS.release once
             else:
                 self._renderer.close()
-        self._renderer, self._key, self._release = None, None, None
+        self._forget()
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
-        state.update(_renderer=None, _option=None, _camera=None, _key=None, _release=None, _pid=None)
+        state.update(_renderer=None, _option=None, _camera=None, _release=None, _pid=None)
         return state

@@ -343,3 +343,40 @@ def test_an_env_dropped_without_close_gives_its_context_back() -> None:
     del env
     gc.collect()
     assert len(CONTEXTS) == before
+
+
+def _render_after_fork(conn) -> None:  # type: ignore[no-untyped-def]
+    a, b = _FORKED
+    try:
+        a.reset(seed=2)
+        b.reset(seed=3)
+        a.close()
+        _FORKED.clear()
+        del a
+        gc.collect()
+        conn.send(bool(b.reset(seed=4)[0].std() > 0))
+    except Exception as exc:  # report to the parent rather than die silently
+        conn.send(repr(exc))
+
+
+_FORKED: list[gym.Env] = []
+
+
+def test_envs_rendered_before_a_fork_render_in_the_child() -> None:
+    """The child makes its own contexts; what the parent's renderers registered to release
+    at collection does not free the child's context under a remaining env."""
+    import multiprocessing as mp
+
+    _FORKED[:] = [_make("reach-3dof", "pixels", "discrete") for _ in range(2)]
+    for env in _FORKED:  # the only reference, so that the child can drop one
+        env.reset(seed=0)
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=_render_after_fork, args=(child,))
+    proc.start()
+    result = parent.recv() if parent.poll(60) else "no answer"
+    proc.join(10)
+    for env in _FORKED:
+        env.close()
+    _FORKED.clear()
+    assert result is True, result
