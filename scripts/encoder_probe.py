@@ -35,6 +35,7 @@ import torch
 from torch import nn
 
 import reach  # noqa: F401  (registers the envs)
+from reach.agents.dqn import AUX_DIM
 from reach.agents.encoders import adam, make_encoder
 from reach.sim import get_task
 from reach.vision.augment import color_jitter
@@ -100,7 +101,7 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     torch.set_num_threads(2)
     with torch.no_grad():
         pred = torch.cat([agent.q.aux(agent.q.encoder(chunk)) for chunk in x.split(512)])
-    pred = pred[:, :4]  # fingertip and target xy come first; with aux_links, link directions follow
+    pred = pred[:, :AUX_DIM]  # fingertip and target xy first; with aux_links, link directions follow
     per_frame = frame_errors(pred, y)
     err, med = per_frame.mean(dim=0), per_frame.median(dim=0).values
     step = load_checkpoint(ck)["step"]
@@ -147,7 +148,7 @@ def main() -> None:
     for name in args.encoders.split(","):
         torch.manual_seed(0)
         enc = make_encoder(gym.spaces.Box(0, 255, tuple(x.shape[1:]), np.uint8), channels, name)
-        model = nn.Sequential(enc, nn.Linear(enc.out_dim, 256), nn.ReLU(), nn.Linear(256, 4))
+        model = nn.Sequential(enc, nn.Linear(enc.out_dim, 256), nn.ReLU(), nn.Linear(256, AUX_DIM))
         opt = adam(model.parameters(), 5e-4)
         start = time.perf_counter()
         for it in range(1, args.updates + 1):
