@@ -37,7 +37,7 @@ import torch
 from tqdm import tqdm
 
 from reach.agents.ddpg import DDPG, DDPGConfig
-from reach.agents.dqn import AUX_NEEDS_IMAGES, DQN, DQNConfig
+from reach.agents.dqn import AUX_NEEDS_IMAGES, DQN, DQNConfig, aux_dim
 from reach.agents.encoders import pick_device, set_threads
 from reach.agents.replay import ReplayBuffer
 from reach.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
@@ -144,9 +144,11 @@ class TrainConfig:
                 raise ValueError(f"{name}: only for the arm tasks, not {self.task!r}")
         pick_device(self.device)
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()
-        if self.agent == "dqn" and self.dqn.aux_weight > 0 and self.obs_mode != "pixels":
-            # refused here, before the run directory is created (DQN refuses it too)
-            raise ValueError(AUX_NEEDS_IMAGES)
+        if self.agent == "dqn" and self.dqn.aux_weight > 0:
+            # refused here, before the run directory is created (DQN refuses these too)
+            if self.obs_mode != "pixels":
+                raise ValueError(AUX_NEEDS_IMAGES)
+            aux_dim(self.dqn, task_joints(self.task))
         make_env(self.task, **_env_kwargs(self)).close()  # env arguments (e.g. reward) checked here
 
     @property
@@ -201,8 +203,13 @@ def build_agent(
     """The agent of ``agent_cfg`` for ``task``'s spaces (training and evaluation alike)."""
     if isinstance(agent_cfg, DDPGConfig):
         return DDPG(obs_space, action_space, agent_cfg, steps, device, seed)
-    n_joints = getattr(get_task(task).config, "n_joints", None) or 0
-    return DQN(obs_space, action_space, agent_cfg, steps, device, seed, n_joints)
+    return DQN(obs_space, action_space, agent_cfg, steps, device, seed, task_joints(task))
+
+
+def task_joints(task: str) -> int:
+    """The arm's number of joints (0 for a task that is not one of the arm tasks)."""
+    config = get_task(task).config
+    return config.n_joints if isinstance(config, ArmTaskConfig) else 0
 
 
 def make_agent(cfg: TrainConfig, obs_space: gym.spaces.Space, action_space: gym.spaces.Space) -> DQN | DDPG:

@@ -187,6 +187,10 @@ class DQNConfig:
                 raise ValueError(f"dqn.{name}: in [0, 1], got {getattr(self, name)}")
         if not self.aux_weight >= 0:
             raise ValueError(f"dqn.aux_weight: must be >= 0 (0: off), got {self.aux_weight}")
+        if self.aux_links and not self.aux_weight > 0:
+            raise ValueError(
+                "dqn.aux_links: adds labels to the auxiliary loss, which is off (dqn.aux_weight 0)"
+            )
         if not self.max_grad_norm > 0:
             raise ValueError(f"dqn.max_grad_norm: must be positive, got {self.max_grad_norm}")
 

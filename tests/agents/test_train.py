@@ -401,6 +401,22 @@ def test_link_labels_widen_the_head_and_train_end_to_end(tmp_path: Path) -> None
         aux_dim(dqn, 0)
 
 
+@pytest.mark.parametrize(
+    ("task", "dqn", "match"),
+    [
+        ("dmc-reacher-easy", {"aux_weight": 1.0, "aux_links": True}, "aux_links: needs an arm task"),
+        ("reach-3dof", {"aux_links": True}, r"aux_links: .* which is off"),
+    ],
+)
+def test_link_labels_without_an_arm_or_the_loss_are_refused_before_the_run_exists(
+    tmp_path: Path, task: str, dqn: dict, match: str
+) -> None:
+    cfg = _cfg(tmp_path, task=task, dqn=dataclasses.replace(TINY_DQN, **dqn))
+    with pytest.raises(ValueError, match=match):
+        train(cfg)
+    assert not cfg.out.exists(), "nothing is created for a refused configuration"
+
+
 def test_auxiliary_loss_on_state_observations_is_refused_before_the_run_exists(tmp_path: Path) -> None:
     cfg = _cfg(tmp_path, obs_mode="state", dqn=dataclasses.replace(TINY_DQN, aux_weight=1.0))
     with pytest.raises(ValueError, match="for image observations"):
