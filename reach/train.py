@@ -370,6 +370,92 @@ def aux_labels(info: dict[str, Any], links: bool = False) -> np.ndarray:
     return np.concatenate(parts, axis=1)
 
 
+PRETRAIN_SEED_LOW = 2**31
+"""Pretraining episodes draw their reset seeds from ``[2**31, 2**32)``: apart from the
+evaluation seeds (:data:`EVAL_SEED_BASE` on) and the training resets (``seed * 1_000_003 +
+step``)."""
+
+
+def pretrain_data(
+    task: str, env_kwargs: dict[str, Any], episodes: int, frames: int, seed: int, links: bool, progress: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Frames and auxiliary labels of ``episodes`` episodes of uniform random actions, each
+    at most ``frames`` frames long, from seeds drawn with ``seed``: ``(images, labels,
+    episode index per frame)``."""
+    env = make_env(task, **env_kwargs)
+    rng = np.random.default_rng([seed, 0x5052])
+    seeds = rng.integers(PRETRAIN_SEED_LOW, 2**32, size=episodes)
+    shape = env.observation_space.shape
+    images = np.empty((episodes * frames, *shape), dtype=np.uint8)
+    labels, owner, n = [], [], 0
+    try:
+        for ep in tqdm(range(episodes), desc="pretrain: render", unit="ep", disable=not progress):
+            obs, info = env.reset(seed=int(seeds[ep]))
+            for _ in range(frames):
+                images[n] = obs
+                labels.append(aux_labels({k: np.asarray(v)[None] for k, v in info.items()}, links)[0])
+                owner.append(ep)
+                n += 1
+                obs, _, terminated, truncated, info = env.step(int(rng.integers(env.action_space.n)))
+                if terminated or truncated:
+                    break
+    finally:
+        env.close()
+    return images[:n], np.array(labels, dtype=np.float32), np.array(owner)
+
+
+def pretrain(cfg: TrainConfig, agent: DQN, env_kwargs: dict[str, Any], run: RunDir) -> dict[str, float]:
+    """The supervised start of ``dqn.pretrain_episodes``: render, fit, score the held-out
+    tenth of the episodes, log ``pretrain/*`` at step 0."""
+    dcfg = cfg.dqn
+    start = time.perf_counter()
+    images, labels, owner = pretrain_data(
+        cfg.task,
+        env_kwargs,
+        dcfg.pretrain_episodes,
+        dcfg.pretrain_frames,
+        cfg.seed,
+        dcfg.aux_links,
+        cfg.progress,
+    )
+    held = owner >= dcfg.pretrain_episodes - dcfg.pretrain_episodes // 10
+    scored = bool(held.any() and (~held).any())  # under 10 episodes: all fitted, none scored
+    fit = ~held if scored else np.ones(len(owner), dtype=bool)
+    rendered = time.perf_counter() - start
+    bar = tqdm(total=dcfg.pretrain_updates, desc="pretrain: fit", unit="batch", disable=not cfg.progress)
+
+    def tick(i: int, mse: float) -> None:
+        bar.update(1)
+        if i % 100 == 0:
+            bar.set_postfix(mse=f"{mse:.4f}")
+
+    try:
+        result = agent.pretrain(images[fit], labels[fit], dcfg.pretrain_updates, tick)
+    finally:
+        bar.close()
+    record = {
+        "pretrain/episodes": dcfg.pretrain_episodes,
+        "pretrain/frames": int(fit.sum()),
+        "pretrain/mse": result["mse"],
+        "pretrain/render_s": rendered,
+        "pretrain/seconds": time.perf_counter() - start,
+    }
+    if scored:
+        predicted = agent.localize(images[held])
+        err = np.linalg.norm((predicted[:, :4] - labels[held][:, :4]).reshape(-1, 2, 2), axis=2).mean(axis=0)
+        record.update(
+            {
+                "pretrain/heldout_frames": int(held.sum()),
+                "pretrain/heldout_fingertip_m": float(err[0]),
+                "pretrain/heldout_target_m": float(err[1]),
+            }
+        )
+    run.log({"step": 0, **record})
+    shown = ", ".join(f"{k.split('/')[1]} {v:.4g}" for k, v in record.items())
+    print(f"pretrain: {shown}", flush=True)
+    return record
+
+
 def _exact_state(
     replay: ReplayBuffer, envs: gym.vector.VectorEnv, obs: np.ndarray, loop: dict[str, Any]
 ) -> dict[str, np.ndarray]:
@@ -410,6 +496,8 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
         "feature_dim": 0,
         "aux_weight": 0.0,
         "aux_links": False,
+        "pretrain_episodes": 0,
+        "freeze_encoder": False,
         "lr_end_factor": 1.0,
         "ema_tau": 0.0,
     },
@@ -418,7 +506,8 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
 """What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no
 Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk; before
 session 9: no auxiliary loss; before session 10: a constant learning rate; before session
-12: no averaged weights; DDPG runs before session 13: no averaged weights)."""
+12: no averaged weights; before session 16 of 2026-12-16: no pretraining, a trained
+encoder; DDPG runs before session 13: no averaged weights)."""
 
 
 def saved_agent_values(saved: dict[str, Any], agent: str) -> dict[str, Any]:
@@ -508,6 +597,9 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         f"device {agent.device}, {threads} torch thread(s); replay {replay.capacity} frames = "
         f"{replay.nbytes / 2**20:.1f} MiB" + (f"; resuming at step {step}" if state else "")
     )
+    if state is None and isinstance(agent, DQN) and agent.cfg.pretrain_episodes:
+        pretrain(cfg, agent, kwargs, run)
+        _save(run, cfg, agent, 0, 0, cfg.keep_checkpoints)  # a kill during RL resumes after the fit
     # Resets are seeded from (seed, step): a resumed run starts its envs deterministically.
     obs, reset_info = envs.reset(seed=cfg.seed * 1_000_003 + step)
     obs_aux = aux_labels(reset_info, links) if labelled else None

@@ -1,12 +1,13 @@
 """How fast an image encoder learns where the fingertip and the target are (BENCHMARKS.md).
 
     python scripts/encoder_probe.py [--encoders conv,keypoints] [--updates 6000] [--domain sim]
-        [--episodes 300] [--channels 16,32,32] [--jitter 0] [--channel-gain 0] [--image-size 64]
+        [--episodes 300] [--steps-per-episode 100] [--channels 16,32,32] [--jitter 0]
+        [--channel-gain 0] [--image-size 64]
     python scripts/encoder_probe.py --run RUN_DIR [--checkpoint CK] [--domain sim] [--episodes 300]
 
 A supervised diagnostic, not RL: 300 ``reach-3dof`` episodes of uniform random actions
 (seeds 0-299, up to 100 steps each; ``--episodes`` for more, which under ``randomized``
-also means more appearances) give 64x64 frames labelled with the fingertip and
+also means more appearances; ``--steps-per-episode`` for fewer frames per appearance) give 64x64 frames labelled with the fingertip and
 target xy. Each encoder, with the DQN head's shape (a 256-unit hidden layer) and 4
 outputs, regresses those 4 numbers (MSE, Adam 5e-4, batch 32, 2 torch threads); the mean
 Euclidean error in metres on the last 15% of the frames (held-out episodes) is printed
@@ -42,7 +43,7 @@ from reach.vision.augment import color_jitter
 
 
 def frames(
-    domain: str, episodes: int = 300, seed_base: int = 0, image_size: int = 64
+    domain: str, episodes: int = 300, seed_base: int = 0, image_size: int = 64, steps: int = 100
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Frames of random-action episodes and their (fingertip xy, target xy) labels."""
     env = gym.make(get_task("reach-3dof").gym_id, obs_mode="pixels", domain=domain, image_size=image_size)
@@ -50,7 +51,7 @@ def frames(
     xs, ys = [], []
     for ep in range(episodes):
         obs, info = env.reset(seed=seed_base + ep)
-        for _ in range(100):
+        for _ in range(steps):
             xs.append(obs)
             ys.append(np.concatenate([info["fingertip"][:2], info["target"][:2]]))
             obs, _, terminated, truncated, info = env.step(int(rng.integers(9)))
@@ -119,6 +120,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--channels", default="16,32,32", help="encoder widths")
     parser.add_argument("--image-size", type=int, default=64, help="frame size (training only)")
+    parser.add_argument("--steps-per-episode", type=int, default=100, help="frames per episode at most")
     parser.add_argument("--jitter", type=float, default=0.0, help="colour jitter strength, 0 to 1")
     parser.add_argument("--channel-gain", type=float, default=0.0, help="per-channel gain range, 0 to 1")
     parser.add_argument("--run", type=Path, help="score this DQN run's auxiliary head instead of training")
@@ -142,7 +144,7 @@ def main() -> None:
         score_run(args.run, args.checkpoint, args.domain, args.episodes)
         return
     torch.set_num_threads(2)
-    x, y = frames(args.domain, args.episodes, image_size=args.image_size)
+    x, y = frames(args.domain, args.episodes, image_size=args.image_size, steps=args.steps_per_episode)
     n_train = int(len(x) * 0.85)
     print(f"{len(x)} frames, {n_train} for training")
     for name in args.encoders.split(","):

@@ -127,6 +127,27 @@ class DQNConfig:
     nearer depends on where the joints are, not only on the fingertip and the target; in
     ``sim`` the TD loss finds the links by itself, behind an appearance randomisation it
     may not."""
+    pretrain_episodes: int = 0
+    """Supervised start (needs ``aux_weight``; 0: off). Before the first RL step,
+    ``reach train`` renders this many episodes of uniform random actions in the training
+    domain (``pretrain_frames`` frames each; under the randomized domains each episode is a
+    new appearance) and fits the encoder and the auxiliary head to their labels for
+    ``pretrain_updates`` batches; the Q head, the target and the averaged nets then start
+    from that encoder. A tenth of the episodes is held out and its localization error
+    logged (``pretrain/*`` in metrics.jsonl at step 0). Why: behind the ``randomized``
+    appearance the encoder learnt by RL fits the rooms in its replay and does not find the
+    target in new ones; fitted on the labels of 2,000 rooms it places the target about
+    0.06 m off in unseen ones (BENCHMARKS.md, "Supervised start")."""
+    pretrain_frames: int = 15
+    """Frames per pretraining episode (at most; an episode may end sooner)."""
+    pretrain_updates: int = 6000
+    """Batches (of ``batch_size``) of the pretraining fit."""
+    pretrain_lr: float = 5e-4
+    """Adam step size of the pretraining fit (its own optimiser; the RL one starts fresh)."""
+    freeze_encoder: bool = False
+    """Keep the encoder's weights fixed during RL (the Q and auxiliary heads still learn);
+    with ``pretrain_episodes``, the encoder stays as fitted, so the policy keeps what it
+    learnt from the pretraining rooms instead of drifting to fit the rooms in its replay."""
     ema_tau: float = 2e-4
     """Greedy policy from a Polyak average of the online weights (0: off, the online
     weights). After the n-th update ``ema = (1 - w) * ema + w * online`` with
@@ -193,6 +214,17 @@ class DQNConfig:
             )
         if not self.max_grad_norm > 0:
             raise ValueError(f"dqn.max_grad_norm: must be positive, got {self.max_grad_norm}")
+        if self.pretrain_episodes < 0:
+            raise ValueError(f"dqn.pretrain_episodes: must be >= 0 (0: off), got {self.pretrain_episodes}")
+        if self.pretrain_episodes and not self.aux_weight > 0:
+            raise ValueError(
+                "dqn.pretrain_episodes: fits the auxiliary head's labels, which are off (dqn.aux_weight 0)"
+            )
+        for name in ("pretrain_frames", "pretrain_updates"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
+        if not self.pretrain_lr > 0:
+            raise ValueError(f"dqn.pretrain_lr: must be positive, got {self.pretrain_lr}")
 
 
 class QNetwork(nn.Module):
@@ -341,7 +373,11 @@ class DQN:
                 else:
                     next_v = next_q_target.max(dim=1).values
                 target = reward + discount * next_v
-        features = self.q.encoder(obs)
+        if self.cfg.freeze_encoder:
+            with torch.no_grad():
+                features = self.q.encoder(obs)
+        else:
+            features = self.q.encoder(obs)
         q = self.q.head(features).gather(1, action[:, None]).squeeze(1)
         td_loss = loss = F.smooth_l1_loss(q, target)
         stats = {}
@@ -392,6 +428,53 @@ class DQN:
         return reward + bonus + discount * next_v
 
     # -- checkpoints ------------------------------------------------------------------------------
+    def pretrain(
+        self, frames: np.ndarray, labels: np.ndarray, updates: int, on_update=None
+    ) -> dict[str, float]:
+        """Fit the encoder and the auxiliary head to ``labels`` (MSE) on ``frames`` (uint8
+        ``(N, H, W, C)``), ``updates`` batches of ``batch_size`` drawn from this agent's
+        generator, with the same random shift as the TD updates; then copy the fitted
+        weights into the target and averaged nets. ``on_update(i, mse)`` is called after
+        each batch. Returns the mean MSE of the last 100 batches."""
+        if self.q.aux is None:
+            raise ValueError("pretraining fits the auxiliary head: dqn.aux_weight must be > 0")
+        if len(frames) != len(labels) or labels.shape[1:] != (self.aux_dim,):
+            raise ValueError(
+                f"pretraining needs one label row of width {self.aux_dim} per frame, "
+                f"got {len(frames)} frames and labels of shape {labels.shape}"
+            )
+        params = [*self.q.encoder.parameters(), *self.q.aux.parameters()]
+        optimizer = adam(params, lr=self.cfg.pretrain_lr)
+        x_all, y_all = torch.from_numpy(frames), torch.from_numpy(labels)
+        recent: list[float] = []
+        for i in range(updates):
+            idx = torch.randint(len(frames), (self.cfg.batch_size,), generator=self.torch_gen)
+            x = x_all[idx].to(self.device)
+            if self.images:
+                x = random_shift_hwc(x, self.cfg.shift_pad, self.torch_gen)
+            loss = F.mse_loss(self.q.aux(self.q.encoder(x)), y_all[idx].to(self.device))
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            recent = [*recent[-99:], float(loss.detach())]
+            if on_update is not None:
+                on_update(i, recent[-1])
+        self.q_target.load_state_dict(self.q.state_dict())
+        if self.q_ema is not None:
+            self.q_ema.load_state_dict(self.q.state_dict())
+        return {"mse": float(np.mean(recent)) if recent else float("nan")}
+
+    @torch.no_grad()
+    def localize(self, frames: np.ndarray, chunk: int = 256) -> np.ndarray:
+        """The auxiliary head's labels for uint8 ``frames`` (``(N, aux_dim)``; online net)."""
+        if self.q.aux is None:
+            raise ValueError("no auxiliary head (dqn.aux_weight 0)")
+        out = [
+            self.q.aux(self.q.encoder(torch.from_numpy(frames[i : i + chunk]).to(self.device))).cpu().numpy()
+            for i in range(0, len(frames), chunk)
+        ]
+        return np.concatenate(out) if out else np.zeros((0, self.aux_dim), np.float32)
+
     def state_dict(self) -> dict:
         """Everything needed to continue exactly: networks, optimiser, counters, RNG."""
         return {

@@ -167,3 +167,75 @@ def test_averaged_weights_leave_training_unchanged_and_round_trip_in_checkpoints
     for value in (-0.1, 1.0):
         with pytest.raises(ValueError, match=r"dqn\.ema_tau"):
             DQNConfig(ema_tau=value).validate()
+
+
+def _image_agent(**overrides) -> DQN:
+    space = gym.spaces.Box(0, 255, shape=(24, 24, 3), dtype=np.uint8)
+    cfg = DQNConfig(batch_size=8, buffer_size=10, hidden=16, channels=(4, 8, 8), aux_weight=1.0, **overrides)
+    return DQN(space, gym.spaces.Discrete(3), cfg, 100, torch.device("cpu"), 0)
+
+
+def test_pretraining_fits_the_labels_and_starts_every_net_from_the_fit() -> None:
+    agent = _image_agent(ema_tau=0.01, pretrain_lr=2e-3)
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, (16, 24, 24, 3), dtype=np.uint8)
+    labels = rng.uniform(-0.5, 0.5, (16, 4)).astype(np.float32)
+    before = float(((agent.localize(frames) - labels) ** 2).mean())
+    seen: list[float] = []
+    out = agent.pretrain(frames, labels, 300, lambda i, mse: seen.append(mse))
+    after = float(((agent.localize(frames) - labels) ** 2).mean())
+    assert len(seen) == 300 and after < 0.2 * before, (before, after)
+    assert out["mse"] == pytest.approx(np.mean(seen[-100:]))
+    assert torch.equal(_flat(agent.q), _flat(agent.q_target))
+    assert torch.equal(_flat(agent.q), _flat(agent.q_ema))
+    assert agent.updates == 0, "pretraining is not an RL update"
+    with pytest.raises(ValueError, match="one label row of width 4"):
+        agent.pretrain(frames, labels[:, :3], 1)
+    with pytest.raises(ValueError, match="pretraining fits the auxiliary head"):
+        DQN(
+            gym.spaces.Box(0, 255, shape=(24, 24, 3), dtype=np.uint8),
+            gym.spaces.Discrete(3),
+            DQNConfig(batch_size=8, buffer_size=10, channels=(4, 8, 8)),
+            100,
+            torch.device("cpu"),
+            0,
+        ).pretrain(frames, labels, 1)
+
+
+def test_a_frozen_encoder_keeps_its_weights_while_the_heads_learn() -> None:
+    agent = _image_agent(freeze_encoder=True)
+    rng = np.random.default_rng(1)
+    obs = rng.integers(0, 256, (8, 24, 24, 3), dtype=np.uint8)
+    batch = Batch(
+        obs=obs,
+        action=rng.integers(3, size=8),
+        reward=rng.normal(size=8).astype(np.float32),
+        discount=np.full(8, 0.9, np.float32),
+        next_obs=obs,
+        aux=rng.uniform(-0.5, 0.5, (8, 4)).astype(np.float32),
+    )
+    encoder, heads = _flat(agent.q.encoder), [_flat(agent.q.advantage), _flat(agent.q.aux)]
+    for _ in range(5):
+        agent.update(batch)
+    assert torch.equal(_flat(agent.q.encoder), encoder)
+    assert not torch.equal(_flat(agent.q.advantage), heads[0])
+    assert not torch.equal(_flat(agent.q.aux), heads[1])
+    unfrozen = _image_agent()
+    encoder = _flat(unfrozen.q.encoder)
+    unfrozen.update(batch)
+    assert not torch.equal(_flat(unfrozen.q.encoder), encoder)
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"pretrain_episodes": 5}, r"dqn\.pretrain_episodes: .* which are off"),
+        ({"aux_weight": 1.0, "pretrain_episodes": -1}, r"dqn\.pretrain_episodes: must be >= 0"),
+        ({"aux_weight": 1.0, "pretrain_episodes": 5, "pretrain_frames": 0}, r"dqn\.pretrain_frames"),
+        ({"aux_weight": 1.0, "pretrain_episodes": 5, "pretrain_updates": 0}, r"dqn\.pretrain_updates"),
+        ({"aux_weight": 1.0, "pretrain_episodes": 5, "pretrain_lr": 0.0}, r"dqn\.pretrain_lr"),
+    ],
+)
+def test_bad_pretraining_values_are_refused(fields: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        DQNConfig(**fields).validate()

@@ -450,3 +450,41 @@ def test_a_run_saved_before_the_keypoint_encoder_still_loads(tmp_path: Path) -> 
     obs, _ = env.reset(seed=0)
     assert agent.act(obs[None], eval_mode=True).shape == (1,)
     env.close()
+
+
+def _pretrain_records(run: Path) -> list[dict]:
+    timing = ("pretrain/render_s", "pretrain/seconds")
+    return [
+        {k: v for k, v in m.items() if k not in timing}
+        for m in _metrics_without_timing(run)
+        if any(k.startswith("pretrain/") for k in m)
+    ]
+
+
+def test_pretraining_runs_before_rl_is_seeded_logged_and_not_repeated_on_resume(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    dqn = dataclasses.replace(
+        TINY_DQN, aux_weight=1.0, aux_links=True, pretrain_episodes=10, pretrain_frames=4, pretrain_updates=20
+    )
+    a, b = _cfg(tmp_path / "a", dqn=dqn, steps=80), _cfg(tmp_path / "b", dqn=dqn, steps=80)
+    train(a)
+    train(b)
+    records = _pretrain_records(a.out)
+    assert len(records) == 1 and records[0]["step"] == 0
+    assert records[0]["pretrain/frames"] == 9 * 4 and records[0]["pretrain/heldout_frames"] == 4
+    assert 0 < records[0]["pretrain/heldout_target_m"] < 2
+    assert records == _pretrain_records(b.out), "the same seed renders and fits the same"
+    step0 = load_checkpoint(a.out / "checkpoints" / "step_0.pt")
+    assert step0["step"] == 0
+    assert "pretrain: episodes 10" in capsys.readouterr().out
+    train(_cfg(tmp_path / "a", dqn=dqn, steps=80, resume=True))
+    assert "pretrain:" not in capsys.readouterr().out, "a resumed run keeps its fitted encoder"
+    assert len(_pretrain_records(a.out)) == 1
+
+
+def test_pretraining_without_the_auxiliary_loss_is_refused_before_the_run_exists(tmp_path: Path) -> None:
+    cfg = _cfg(tmp_path, dqn=dataclasses.replace(TINY_DQN, pretrain_episodes=10))
+    with pytest.raises(ValueError, match=r"dqn\.pretrain_episodes"):
+        train(cfg)
+    assert not cfg.out.exists(), "nothing is created for a refused configuration"
