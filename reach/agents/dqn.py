@@ -136,8 +136,9 @@ class DQNConfig:
     from that encoder. A tenth of the episodes is held out and its localization error
     logged (``pretrain/*`` in metrics.jsonl at step 0). Why: behind the ``randomized``
     appearance the encoder learnt by RL fits the rooms in its replay and does not find the
-    target in new ones; fitted on the labels of 2,000 rooms it places the target about
-    0.06 m off in unseen ones (BENCHMARKS.md, "Supervised start")."""
+    target in new ones; fitted on the labels of 3,000 rooms it places the fingertip and the
+    target about 0.07 m off in unseen ones (BENCHMARKS.md, "Supervised start"), and the
+    ``randomized`` arm gets to its 24-29% about 3 times sooner than without it."""
     pretrain_frames: int = 15
     """Frames per pretraining episode (at most; an episode may end sooner)."""
     pretrain_updates: int = 6000
