@@ -7,11 +7,12 @@
 
 A supervised diagnostic, not RL: 300 ``reach-3dof`` episodes of uniform random actions
 (seeds 0-299, up to 100 steps each; ``--episodes`` for more, which under ``randomized``
-also means more appearances; ``--steps-per-episode`` for fewer frames per appearance) give 64x64 frames labelled with the fingertip and
-target xy. Each encoder, with the DQN head's shape (a 256-unit hidden layer) and 4
-outputs, regresses those 4 numbers (MSE, Adam 5e-4, batch 32, 2 torch threads); the mean
-Euclidean error in metres on the last 15% of the frames (held-out episodes) is printed
-every 1,000 updates. A Q-network has to learn the same positions from a far noisier signal.
+also means more appearances; ``--steps-per-episode`` for fewer frames per appearance)
+give 64x64 frames labelled with the fingertip and target xy. Each encoder, with the DQN
+head's shape (a 256-unit hidden layer) and 4 outputs, regresses those 4 numbers (MSE,
+Adam 5e-4, batch 32, 2 torch threads); the mean Euclidean error in metres on the last
+15% of the frames (held-out episodes) is printed every 1,000 updates. A Q-network has to
+learn the same positions from a far noisier signal.
 ``--jitter S`` applies per-image random brightness, contrast and saturation factors in
 ``[1 - S, 1 + S]`` to each training batch, and ``--channel-gain G`` a random gain in
 ``[1 - G, 1 + G]`` per image and colour channel (augmentation; held-out frames are left

@@ -138,7 +138,8 @@ class DQNConfig:
     appearance the encoder learnt by RL fits the rooms in its replay and does not find the
     target in new ones; fitted on the labels of 3,000 rooms it places the fingertip and the
     target about 0.07 m off in unseen ones (BENCHMARKS.md, "Supervised start"), and the
-    ``randomized`` arm gets to its 24-29% about 3 times sooner than without it."""
+    ``randomized`` arm gets to 24-40% within 300k steps, where it needed 705k for 22%
+    without it."""
     pretrain_frames: int = 15
     """Frames per pretraining episode (at most; an episode may end sooner)."""
     pretrain_updates: int = 6000
