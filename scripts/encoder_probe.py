@@ -97,13 +97,12 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     env = make_env(config["task"], **env_kwargs_from(config, domain))
     agent = agent_for(str(run), str(ck), config, env)
     env.close()
-    if agent.q.aux is None:
+    if agent.q.aux is None:  # localize would refuse too; this names the run
         raise SystemExit(f"{run} was trained without the auxiliary loss (dqn.aux_weight 0): no head to score")
     x, y = frames(domain, episodes, EVAL_SEED_BASE, config["image_size"])
     torch.set_num_threads(2)
-    with torch.no_grad():
-        pred = torch.cat([agent.q.aux(agent.q.encoder(chunk)) for chunk in x.split(512)])
-    pred = pred[:, :AUX_DIM]  # fingertip and target xy first; with aux_links, link directions follow
+    # Fingertip and target xy first; with aux_links, the link directions follow.
+    pred = torch.from_numpy(agent.localize(x.numpy(), chunk=512))[:, :AUX_DIM]
     per_frame = frame_errors(pred, y)
     err, med = per_frame.mean(dim=0), per_frame.median(dim=0).values
     step = load_checkpoint(ck)["step"]
