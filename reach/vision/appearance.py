@@ -136,6 +136,10 @@ class LightingSpec:
     headlight_ambient: Range = _r(fixed(0.35), 1, 0.0, 1.0, "headlight ambient (grey)")
     headlight_diffuse: Range = _r(fixed(0.45), 1, 0.0, 1.0, "headlight diffuse (grey)")
     shadows: bool = field(default=False, metadata={"doc": "lights cast shadows (up to 30x slower)"})
+    shadow_chance: float = field(
+        default=1.0,
+        metadata={"bounds": (0.0, 1.0), "doc": "with shadows on: the chance that an episode casts them"},
+    )
 
 
 @dataclass(frozen=True)
@@ -201,7 +205,7 @@ class AppearanceSpec:
 
     def needs_shadows(self) -> bool:
         """Whether any episode may cast shadows (the GL context must allocate a shadow map)."""
-        return self.lighting.shadows
+        return self.lighting.shadows and self.lighting.shadow_chance > 0
 
     def needs_reflections(self) -> bool:
         """Whether any episode may have a reflective surface."""
@@ -403,7 +407,7 @@ class Sampled:
 
 
 def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray) -> Sampled:
-    """Draw one episode's appearance (every draw happens whatever is fixed)."""
+    """Draw one episode's appearance (every draw happens whatever is fixed, but see shadows)."""
     colors = {f.name: getattr(spec.colors, f.name).sample(rng) for f in dataclasses.fields(spec.colors)}
     textures = {}
     for name in ("table_texture", "background_texture"):
@@ -457,6 +461,11 @@ def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray
         f.name: float(getattr(spec.effects, f.name).sample(rng)[0]) for f in dataclasses.fields(spec.effects)
     }
     texture_seed, noise_seed = (int(s) for s in rng.integers(2**63, size=2))
+    # Drawn last and only for a chance strictly between 0 and 1, so that specs without one
+    # sample exactly the episodes they sampled before the field existed.
+    shadows = lt.shadows and lt.shadow_chance > 0
+    if shadows and lt.shadow_chance < 1:
+        shadows = bool(rng.random() < lt.shadow_chance)
     return Sampled(
         colors=colors,
         textures=textures,
@@ -468,7 +477,7 @@ def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray
         light_ambient=ambient,
         light_specular=specular,
         headlight=headlight,
-        shadows=lt.shadows,
+        shadows=shadows,
         camera_pos_offset=cam_pos,
         camera_rot_offset=cam_rot,
         camera_fovy=fovy,

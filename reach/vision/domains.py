@@ -5,6 +5,7 @@ Every env asks :func:`make_renderer` for its renderer; the task never branches o
 - ``synthetic``: schematic images from joint angles and target (no GL).
 - ``sim``: clean MuJoCo render with the scene's canonical appearance.
 - ``randomized``: MuJoCo render, appearance sampled per episode (training-time DR).
+- ``randomized-wide``: the same, widened until each ``realistic`` value lies in its range.
 - ``realistic``, ``dim-room``, ``moved-camera``: fixed evaluation presets.
 - a path to a ``.yaml``/``.yml``/``.toml`` appearance file.
 - ``readings:WORLD`` or ``readings:WORLD:NOISE``: the world is rendered in domain WORLD,

@@ -4,11 +4,15 @@ evaluation rooms.
 ``realistic`` stands in for a real camera. Each of its values lies outside the range that
 ``randomized`` samples for the same field (tests/vision check this field by field), so a
 randomized-trained policy evaluated on it measures transfer, not memory.
+``randomized-wide`` is the other question: the same randomisation widened until each of
+``realistic``'s values lies inside its range for that field.
 """
 
 from __future__ import annotations
 
 import dataclasses
+
+import numpy as np
 
 from reach.vision.appearance import (
     AppearanceSpec,
@@ -131,6 +135,47 @@ REALISTIC = AppearanceSpec(
     ),
 )
 
+
+def _cover(train: object, held_out: object, margin: float) -> object:
+    """``train`` widened, field by field, to take in ``held_out``'s value: each range becomes
+    the hull of both, grown by ``margin`` of its width on each side (within the field's
+    bounds); counts take the hull, pattern kinds the union, shadows their chance."""
+    out = {}
+    for f in dataclasses.fields(train):
+        a, b = getattr(train, f.name), getattr(held_out, f.name)
+        if isinstance(a, Range):
+            lo, hi = np.minimum(a.low, b.low), np.maximum(a.high, b.high)
+            pad = margin * (hi - lo)
+            bound_lo, bound_hi = f.metadata["bounds"]
+            out[f.name] = span(
+                tuple(np.maximum(lo - pad, bound_lo).tolist()), tuple(np.minimum(hi + pad, bound_hi).tolist())
+            )
+        elif dataclasses.is_dataclass(a):
+            out[f.name] = _cover(a, b, margin)
+        elif f.name == "kinds":
+            out[f.name] = a + tuple(k for k in b if k not in a)
+        elif f.name == "count":
+            out[f.name] = (min(a[0], b[0]), max(a[1], b[1]))
+        elif f.name == "shadows":
+            out[f.name] = a or b
+        else:  # names, shape lists, clearances: the training spec's
+            out[f.name] = a
+    return dataclasses.replace(train, **out)
+
+
+# ``randomized`` widened until every field of ``realistic`` lies inside it: what a
+# practitioner who has measured the target camera's room would randomize over. The
+# combination ``realistic`` shows is still never drawn. Shadows fall in half the episodes
+# (they cost a 3x slower render); JPEG, off in ``randomized``, is on at a quality drawn in
+# [40, 100] (the hull of "off" and 50 would mean qualities near 1).
+_WIDE = _cover(RANDOMIZED, REALISTIC, margin=0.2)
+RANDOMIZED_WIDE = dataclasses.replace(
+    _WIDE,
+    name="randomized-wide",
+    lighting=dataclasses.replace(_WIDE.lighting, shadow_chance=0.5),
+    effects=dataclasses.replace(_WIDE.effects, jpeg_quality=span(40.0, 100.0)),
+)
+
 DIM_ROOM = dataclasses.replace(
     CANONICAL,
     name="dim-room",
@@ -147,5 +192,5 @@ MOVED_CAMERA = dataclasses.replace(
 )
 
 PRESETS: dict[str, AppearanceSpec] = {
-    spec.name: spec for spec in (RANDOMIZED, REALISTIC, DIM_ROOM, MOVED_CAMERA)
+    spec.name: spec for spec in (RANDOMIZED, RANDOMIZED_WIDE, REALISTIC, DIM_ROOM, MOVED_CAMERA)
 }

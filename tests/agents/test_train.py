@@ -301,7 +301,8 @@ def _metrics_without_timing(run: Path) -> list[dict]:
     out = []
     for line in (run / "metrics.jsonl").read_text().splitlines():
         record = json.loads(line)
-        record.pop("train/steps_per_s", None)  # wall-clock dependent
+        for key in ("train/steps_per_s", "pretrain/render_s", "pretrain/seconds"):  # wall-clock dependent
+            record.pop(key, None)
         out.append(record)
     return out
 
@@ -453,12 +454,7 @@ def test_a_run_saved_before_the_keypoint_encoder_still_loads(tmp_path: Path) -> 
 
 
 def _pretrain_records(run: Path) -> list[dict]:
-    timing = ("pretrain/render_s", "pretrain/seconds")
-    return [
-        {k: v for k, v in m.items() if k not in timing}
-        for m in _metrics_without_timing(run)
-        if any(k.startswith("pretrain/") for k in m)
-    ]
+    return [m for m in _metrics_without_timing(run) if any(k.startswith("pretrain/") for k in m)]
 
 
 def test_pretraining_runs_before_rl_is_seeded_logged_and_not_repeated_on_resume(
@@ -481,6 +477,35 @@ def test_pretraining_runs_before_rl_is_seeded_logged_and_not_repeated_on_resume(
     train(_cfg(tmp_path / "a", dqn=dqn, steps=80, resume=True))
     assert "pretrain:" not in capsys.readouterr().out, "a resumed run keeps its fitted encoder"
     assert len(_pretrain_records(a.out)) == 1
+
+
+def test_a_run_killed_before_its_first_checkpoint_starts_again_on_resume(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    import reach.train as train_module
+
+    dqn = dataclasses.replace(
+        TINY_DQN, aux_weight=1.0, aux_links=True, pretrain_episodes=10, pretrain_frames=4, pretrain_updates=20
+    )
+    clean, killed = _cfg(tmp_path / "clean", dqn=dqn, steps=80), _cfg(tmp_path / "killed", dqn=dqn, steps=80)
+    train(clean)
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        with (killed.out / "metrics.jsonl").open("a") as f:
+            f.write('{"step": 0, "pretrain/epis')  # a line cut by the kill
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(train_module, "pretrain", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            train(killed)
+    assert not (killed.out / "checkpoints" / "latest.pt").exists()
+    with pytest.raises(CheckpointError, match=re.escape("--dqn.gamma was 0.99, now 0.5")):
+        train(_cfg(tmp_path / "killed", dqn=dataclasses.replace(dqn, gamma=0.5), steps=80, resume=True))
+    capsys.readouterr()
+    train(_cfg(tmp_path / "killed", dqn=dqn, steps=80, resume=True))
+    assert "has no checkpoint yet; starting it again from step 0" in capsys.readouterr().out
+    assert _metrics_without_timing(killed.out) == _metrics_without_timing(clean.out)
 
 
 def test_pretraining_without_the_auxiliary_loss_is_refused_before_the_run_exists(tmp_path: Path) -> None:

@@ -19,7 +19,7 @@ from reach.vision.appearance import (
     sample,
     to_data,
 )
-from reach.vision.presets import CANONICAL, PRESETS, RANDOMIZED, REALISTIC
+from reach.vision.presets import CANONICAL, PRESETS, RANDOMIZED, RANDOMIZED_WIDE, REALISTIC
 
 
 @pytest.mark.parametrize("suffix", [".yaml", ".toml"])
@@ -95,6 +95,7 @@ NOT_COMPARED = {
     "distractors.shapes": "both draw from every shape",
     "distractors.clearance": "a placement rule, not an appearance",
     "arm_material.reflectance": "MuJoCo draws reflections on planes and boxes, not capsules",
+    "lighting.shadow_chance": "read only with shadows on, which randomized never has",
 }
 
 
@@ -114,6 +115,49 @@ def test_realistic_lies_outside_randomized_field_by_field() -> None:
             assert not r[0] <= v[0] <= r[1], f"{path}: realistic count {v} inside randomized {r}"
         else:
             assert v != r, f"{path}: realistic equals randomized ({v})"
+
+
+def test_randomized_wide_takes_in_randomized_and_realistic_field_by_field() -> None:
+    wide, rand, real = _leaves(RANDOMIZED_WIDE), _leaves(RANDOMIZED), _leaves(REALISTIC)
+    assert wide.keys() == rand.keys() == real.keys()
+    for path, w in wide.items():
+        if path in NOT_COMPARED or path == "effects.jpeg_quality":
+            continue
+        r, v = rand[path], real[path]
+        if isinstance(w, Range):
+            for end in (r.low, r.high):
+                assert w.contains(np.array(end)), f"{path}: randomized {end} outside {w}"
+            assert w.contains(np.array(v.low)), f"{path}: realistic {v.low} outside {w}"
+        elif path.endswith("kinds"):
+            assert set(r) | set(v) <= set(w), f"{path}: {w} lacks some of {r} and {v}"
+        elif path.endswith("count"):
+            assert w[0] <= min(r[0], v[0]) and max(r[1], v[1]) <= w[1], f"{path}: {w}"
+        elif path == "lighting.shadows":
+            assert w is True
+    # JPEG: off in randomized, quality 50 in realistic; wide compresses at 40 to 100.
+    assert RANDOMIZED_WIDE.effects.jpeg_quality.contains(50.0)
+    assert not RANDOMIZED_WIDE.effects.jpeg_quality.contains(10.0)
+    # Shadows fall in about half the episodes; realistic's stay on.
+    cast = [sample(RANDOMIZED_WIDE, np.random.default_rng(i), np.zeros(2)).shadows for i in range(200)]
+    assert 70 < sum(cast) < 130
+    assert all(sample(REALISTIC, np.random.default_rng(i), np.zeros(2)).shadows for i in range(5))
+
+
+def test_shadow_chance_draw_leaves_every_other_field_and_the_generator_alone() -> None:
+    """Specs without a chance strictly between 0 and 1 sample what they did before it."""
+    off = dataclasses.replace(REALISTIC, lighting=dataclasses.replace(REALISTIC.lighting, shadows=False))
+    half = dataclasses.replace(REALISTIC, lighting=dataclasses.replace(REALISTIC.lighting, shadow_chance=0.5))
+    rngs = [np.random.default_rng(7) for _ in range(3)]
+    specs = (REALISTIC, off, half)
+    on, no, mid = (sample(spec, rng, np.zeros(2)) for spec, rng in zip(specs, rngs, strict=True))
+    assert on.shadows and not no.shadows
+    assert to_data_equal(dataclasses.replace(on, shadows=False), no)
+    assert to_data_equal(dataclasses.replace(mid, shadows=False), no)
+    assert rngs[0].random() == rngs[1].random()  # on and off consumed the same draws
+    assert not off.needs_shadows() and half.needs_shadows()
+    no_chance = dataclasses.replace(REALISTIC.lighting, shadow_chance=0.0)
+    never = dataclasses.replace(REALISTIC, lighting=no_chance)
+    assert not never.needs_shadows() and not sample(never, np.random.default_rng(7), np.zeros(2)).shadows
 
 
 def test_sampling_is_seeded_and_covers_the_ranges() -> None:
