@@ -37,7 +37,7 @@ import torch
 from tqdm import tqdm
 
 from reach.agents.ddpg import DDPG, DDPGConfig
-from reach.agents.dqn import AUX_NEEDS_IMAGES, DQN, DQNConfig, aux_dim
+from reach.agents.dqn import AUX_NEEDS_IMAGES, DQN, DQNConfig, aux_dim, localization_errors
 from reach.agents.encoders import pick_device, set_threads
 from reach.agents.replay import ReplayBuffer
 from reach.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
@@ -442,7 +442,7 @@ def pretrain(cfg: TrainConfig, agent: DQN, env_kwargs: dict[str, Any], run: RunD
     }
     if scored:
         predicted = agent.localize(images[held])
-        err = np.linalg.norm((predicted[:, :4] - labels[held][:, :4]).reshape(-1, 2, 2), axis=2).mean(axis=0)
+        err = localization_errors(predicted, labels[held]).mean(axis=0)
         record.update(
             {
                 "pretrain/heldout_frames": int(held.sum()),

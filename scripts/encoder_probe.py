@@ -37,7 +37,7 @@ import torch
 from torch import nn
 
 import reach  # noqa: F401  (registers the envs)
-from reach.agents.dqn import AUX_DIM
+from reach.agents.dqn import AUX_DIM, localization_errors
 from reach.agents.encoders import adam, make_encoder
 from reach.sim import get_task
 from reach.vision.augment import color_jitter
@@ -75,14 +75,9 @@ def augment(images: torch.Tensor, jitter: float, gain: float) -> torch.Tensor:
     return x.permute(0, 2, 3, 1).contiguous()
 
 
-def frame_errors(predicted: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
-    """Euclidean error (m) of the fingertip and of the target in each frame: ``(frames, 2)``."""
-    return (predicted - labels).view(-1, 2, 2).norm(dim=2)
-
-
-def errors(predicted: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+def errors(predicted: torch.Tensor, labels: torch.Tensor) -> np.ndarray:
     """Mean Euclidean error (m) of the fingertip and of the target."""
-    return frame_errors(predicted, labels).mean(0)
+    return localization_errors(predicted.numpy(), labels.numpy()).mean(0)
 
 
 def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) -> None:
@@ -102,9 +97,8 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     x, y = frames(domain, episodes, EVAL_SEED_BASE, config["image_size"])
     torch.set_num_threads(2)
     # Fingertip and target xy first; with aux_links, the link directions follow.
-    pred = torch.from_numpy(agent.localize(x.numpy(), chunk=512))[:, :AUX_DIM]
-    per_frame = frame_errors(pred, y)
-    err, med = per_frame.mean(dim=0), per_frame.median(dim=0).values
+    per_frame = localization_errors(agent.localize(x.numpy(), chunk=512), y.numpy())
+    err, med = per_frame.mean(axis=0), np.median(per_frame, axis=0)
     step = load_checkpoint(ck)["step"]
     print(
         f"{run} at step {step}, {domain}, {len(x)} frames of {episodes} held-out episodes: "

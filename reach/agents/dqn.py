@@ -32,6 +32,14 @@ AUX_DIM = 4
 ``aux_links``, two more per joint (see :func:`aux_dim`)."""
 
 
+def localization_errors(predicted: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Euclidean error (m) of the fingertip and of the target in each frame, ``(frames, 2)``,
+    from auxiliary outputs and labels (their first ``AUX_DIM`` columns: fingertip xy, target
+    xy; link directions, where present, are not scored)."""
+    d = np.asarray(predicted)[:, :AUX_DIM] - np.asarray(labels)[:, :AUX_DIM]
+    return np.linalg.norm(d.reshape(-1, 2, 2), axis=2)
+
+
 def aux_dim(cfg: DQNConfig, n_joints: int) -> int:
     """Width of the auxiliary labels: 0 without the loss, else :data:`AUX_DIM` plus, with
     ``aux_links``, the cosine and sine of each link's absolute angle."""

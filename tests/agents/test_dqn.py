@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from reach.agents.dqn import DQN, DQNConfig
+from reach.agents.dqn import DQN, DQNConfig, localization_errors
 from reach.agents.replay import Batch
 
 
@@ -28,6 +28,13 @@ def _state_batch() -> Batch:
         discount=np.array([0.9, 0.0], np.float32),
         next_obs=np.ones((2, 2), np.float32),
     )
+
+
+def test_localization_errors_are_per_frame_distances_of_fingertip_and_target() -> None:
+    predicted = np.array([[0.0, 0.0, 1.0, 1.0, 0.5, 0.5], [1.0, 1.0, 0.0, 0.0, 0.0, 0.0]], np.float32)
+    labels = np.array([[0.3, 0.4, 1.0, 0.0, -9.0, 9.0], [1.0, 1.0, 0.6, 0.8, 0.0, 0.0]], np.float32)
+    # Link directions (columns 4 on) are not scored.
+    np.testing.assert_allclose(localization_errors(predicted, labels), [[0.5, 1.0], [0.0, 1.0]], rtol=1e-6)
 
 
 def test_munchausen_target_matches_a_hand_computed_case() -> None:
