@@ -76,6 +76,7 @@ SPEC_VARIANTS = [
     ("lighting.headlight_ambient", fixed(0.7), {}),
     ("lighting.headlight_diffuse", fixed(0.1), {}),
     ("lighting.shadows", True, {"lighting.diffuse": fixed(0.9, 0.9, 0.9)}),
+    ("lighting.shadow_chance", 0.0, {"lighting.shadows": True, "lighting.diffuse": fixed(0.9, 0.9, 0.9)}),
     ("camera.pos_offset", fixed(0.1, 0.0, 0.0), {}),
     ("camera.rot_offset", fixed(0.0, 0.0, 10.0), {}),
     ("camera.fovy", fixed(60.0), {}),
