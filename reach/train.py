@@ -543,21 +543,22 @@ def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
     if cfg.out.exists() and not cfg.out.is_dir():
         raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
     if cfg.resume:
-        if not run.latest.exists() and run.config.exists():
+        if run.latest.exists():
+            source, state = run.latest, load_checkpoint(run.latest)
+            saved = state["config"]
+        elif run.config.exists():
             # Killed before its first checkpoint (during the supervised start, say): nothing
             # to continue from, so the run starts again, with the configuration it had.
+            source, state = run.config, None
             saved = json.loads(run.config.read_text(encoding="utf-8"))
-            check_compatible(saved, cfg.to_json(), AGENT_KEYS, run.config)
-            check_agent_hyperparameters(saved, cfg.to_json(), run.config)
+        else:
+            raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
+        current = cfg.to_json()
+        check_compatible(saved, current, AGENT_KEYS, source)
+        check_agent_hyperparameters(saved, current, source)
+        if state is None:
             print(f"reach train: {cfg.out} has no checkpoint yet; starting it again from step 0")
             run.truncate_metrics(-1)
-            return run, None
-        if not run.latest.exists():
-            raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
-        state = load_checkpoint(run.latest)
-        current = cfg.to_json()
-        check_compatible(state["config"], current, AGENT_KEYS, run.latest)
-        check_agent_hyperparameters(state["config"], current, run.latest)
         return run, state
     if run.config.exists() or run.metrics.exists() or run.checkpoints.exists():
         raise FileExistsError(

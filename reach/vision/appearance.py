@@ -463,7 +463,7 @@ def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray
     texture_seed, noise_seed = (int(s) for s in rng.integers(2**63, size=2))
     # Drawn last and only for a chance strictly between 0 and 1, so that specs without one
     # sample exactly the episodes they sampled before the field existed.
-    shadows = lt.shadows and lt.shadow_chance > 0
+    shadows = spec.needs_shadows()
     if shadows and lt.shadow_chance < 1:
         shadows = bool(rng.random() < lt.shadow_chance)
     return Sampled(
