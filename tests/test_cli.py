@@ -61,7 +61,7 @@ def test_bench_env_prints_ratios_and_json(tmp_path: Path, capsys: pytest.Capture
         "--peer-steps",
         "5",
         "--rounds",
-        "1",
+        "2",
         "--envs-per-worker",
         "1",
         "--workers",
@@ -73,9 +73,18 @@ def test_bench_env_prints_ratios_and_json(tmp_path: Path, capsys: pytest.Capture
     text = capsys.readouterr().out
     assert "reach / gymnasium Reacher-v5" in text and "reach / dm_control reacher" in text
     result = json.loads(out.read_text())
-    figures = result["sizes"]["16"]["steps_per_s"]
+    block = result["sizes"]["16"]
+    figures = block["steps_per_s"]
     assert figures["reach"] > 0 and figures["dm_control reacher"] > 0
     assert result["machine"]["cores"] >= 1
+    # Every round kept; each vector round is divided by the one env of the same round.
+    rounds = block["rounds_steps_per_s"]
+    assert all(len(v) == 2 for v in rounds.values())
+    assert figures["reach"] == pytest.approx(sum(rounds["reach"]) / 2)  # the median of two
+    vector = "reach async, 1 workers x 1 envs"
+    expected = [v / one for v, one in zip(rounds[vector], rounds["reach"], strict=True)]
+    assert block["ratio_rounds"][f"{vector} / one env"] == pytest.approx(expected)
+    assert "(rounds: " in text
 
 
 def test_console_script_help() -> None:

@@ -256,7 +256,20 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
                 ratios[f"{name} / one env"] = value / med["reach"]
             else:  # peers: how many times faster ours is
                 ratios[f"reach / {name}"] = med["reach"] / value
-        per_size[str(size)] = {"steps_per_s": med, "ratios": ratios}
+        rounds = {name: v for (s, name), v in samples.items() if s == size}
+        # Each round's vector env against the one env of the same round: the spread the
+        # medians hide on a noisy machine.
+        ratio_rounds = {
+            f"{name} / one env": [v / one for v, one in zip(values, rounds["reach"], strict=True)]
+            for name, values in rounds.items()
+            if name.startswith("reach ")
+        }
+        per_size[str(size)] = {
+            "steps_per_s": med,
+            "ratios": ratios,
+            "rounds_steps_per_s": rounds,
+            "ratio_rounds": ratio_rounds,
+        }
     result = {
         "benchmark": "env",
         "config": asdict(cfg),
@@ -279,6 +292,8 @@ def _print(result: dict[str, object]) -> None:
         for name, value in block["steps_per_s"].items():
             print(f"  {name:<52} {value:9.1f}")
         for name, value in block["ratios"].items():
-            print(f"  {name:<62} {value:6.2f}x")
+            rounds = block["ratio_rounds"].get(name, [])
+            spread = f"   (rounds: {', '.join(f'{x:.2f}' for x in rounds)})" if len(rounds) > 1 else ""
+            print(f"  {name:<62} {value:6.2f}x{spread}")
     for name, why in result["skipped"].items():
         print(f"  skipped {name}: {why}")
