@@ -244,7 +244,8 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
         samples.setdefault((size, name), []).append(subjects[name](cfg, size))
     per_size: dict[str, dict[str, float]] = {}
     for size in cfg.sizes:
-        med = median_of_rounds({name: v for (s, name), v in samples.items() if s == size})
+        rounds = {name: v for (s, name), v in samples.items() if s == size}
+        med = median_of_rounds(rounds)
         ratios = {
             "synthetic / MuJoCo render": med["render only: synthetic, same scene"]
             / med["render only: MuJoCo, sim scene"]
@@ -256,7 +257,6 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
                 ratios[f"{name} / one env"] = value / med["reach"]
             else:  # peers: how many times faster ours is
                 ratios[f"reach / {name}"] = med["reach"] / value
-        rounds = {name: v for (s, name), v in samples.items() if s == size}
         # Each round's vector env against the one env of the same round: the spread the
         # medians hide on a noisy machine.
         ratio_rounds = {
