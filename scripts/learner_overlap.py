@@ -32,18 +32,21 @@ def _child(part: str, steps: int, train_freq: int) -> float:
     import numpy as np
     import torch
 
-    from reach.agents.dqn import DQN, DQNConfig
+    from reach.agents.dqn import DQN
+    from reach.agents.encoders import set_threads
     from reach.agents.replay import ReplayBuffer
+    from reach.bench.train import BenchTrainConfig, bench_dqn_config
     from reach.sim import make_env
+    from reach.train import replay_action_dtype
 
-    torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "2")))
-    cfg = DQNConfig(
-        batch_size=32, buffer_size=100_000, n_step=1, munchausen_alpha=0.0, encoder="conv", ema_tau=0.0
-    )
-    env = make_env("reach-3dof", obs_mode="pixels", image_size=64)
+    set_threads()  # the cores, capped by OMP_NUM_THREADS (set by the parent), as reach train does
+    bench = BenchTrainConfig(train_freq=train_freq)
+    cfg = bench_dqn_config(bench)
+    env = make_env(bench.task, obs_mode="pixels", image_size=bench.image_size)
     agent = DQN(env.observation_space, env.action_space, cfg, steps, torch.device("cpu"), seed=0)
     agent.step = steps  # past the exploration schedule: nearly every action is a network pass
-    replay = ReplayBuffer(10_000, env.observation_space.shape, "uint8", (), "int64")
+    obs_shape = env.observation_space.shape
+    replay = ReplayBuffer(10_000, obs_shape, "uint8", (), replay_action_dtype(env.action_space))
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
 
@@ -60,7 +63,7 @@ def _child(part: str, steps: int, train_freq: int) -> float:
 
     def updates(n: int) -> None:
         for _ in range(n):
-            agent.update(replay.sample(32, rng))
+            agent.update(replay.sample(cfg.batch_size, rng))
 
     act_and_step(300)
     updates(20)

@@ -250,20 +250,19 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
             "synthetic / MuJoCo render": med["render only: synthetic, same scene"]
             / med["render only: MuJoCo, sim scene"]
         }
+        ratio_rounds: dict[str, list[float]] = {}
         for name, value in med.items():
             if name == "reach" or name.startswith("render only"):
                 continue
             if name.startswith("reach "):  # vector envs of our env: speed-up over one env
                 ratios[f"{name} / one env"] = value / med["reach"]
+                # Each round against the one env of the same round: the spread the medians
+                # hide on a noisy machine.
+                ratio_rounds[f"{name} / one env"] = [
+                    v / one for v, one in zip(rounds[name], rounds["reach"], strict=True)
+                ]
             else:  # peers: how many times faster ours is
                 ratios[f"reach / {name}"] = med["reach"] / value
-        # Each round's vector env against the one env of the same round: the spread the
-        # medians hide on a noisy machine.
-        ratio_rounds = {
-            f"{name} / one env": [v / one for v, one in zip(values, rounds["reach"], strict=True)]
-            for name, values in rounds.items()
-            if name.startswith("reach ")
-        }
         per_size[str(size)] = {
             "steps_per_s": med,
             "ratios": ratios,

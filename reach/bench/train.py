@@ -49,8 +49,9 @@ class BenchTrainConfig:
     """Also write the figures to this JSON file."""
 
 
-def _ours(cfg: BenchTrainConfig) -> dict[str, float]:
-    dqn = DQNConfig(
+def bench_dqn_config(cfg: BenchTrainConfig) -> DQNConfig:
+    """Our DQN as this benchmark measures it (also timed by ``scripts/learner_overlap.py``)."""
+    return DQNConfig(
         batch_size=cfg.batch_size,
         train_freq=cfg.train_freq,
         buffer_size=cfg.buffer_size,
@@ -60,6 +61,10 @@ def _ours(cfg: BenchTrainConfig) -> dict[str, float]:
         encoder="conv",  # the flattened conv encoder measured since 2026-12-14 (like SB3's NatureCNN)
         ema_tau=0.0,  # no averaged greedy weights, as measured since 2026-12-14 (SB3 keeps none)
     )
+
+
+def _ours(cfg: BenchTrainConfig) -> dict[str, float]:
+    dqn = bench_dqn_config(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         out = train(
             TrainConfig(
