@@ -39,7 +39,8 @@ class EvalConfig:
     out: Path
     """Eval JSON to write."""
     domains: str = "sim"
-    """Comma-separated domains (names, appearance files, readings:WORLD[:NOISE])."""
+    """Comma-separated domains (names, appearance files, readings:WORLD[:NOISE], BASE~FIELD[+FIELD]
+    for BASE with those fields set back to the canonical look, BASE~* for one per differing group)."""
     episodes: int = 100
     """Episodes per domain."""
     seed: int = 0
@@ -151,19 +152,15 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
 
 def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     """Run the evaluation and write the eval JSON atomically."""
-    from reach.vision.domains import check_domain
+    from reach.vision.domains import domain_list
 
     if cfg.episodes < 1 or cfg.workers < 1:
         raise ValueError("episodes and workers must be at least 1")
     if cfg.out.suffix.lower() != ".json":
         raise ValueError(f"out: expected a .json path, got {cfg.out}")
-    domains = [d.strip() for d in cfg.domains.split(",") if d.strip()]
-    if not domains:
-        raise ValueError("domains: give at least one domain")
+    domains = domain_list(cfg.domains)
     if len(set(domains)) != len(domains):
-        raise ValueError(f"domains: each domain once, got {cfg.domains}")
-    for domain in domains:
-        check_domain(domain)
+        raise ValueError(f"domains: each domain once, got {', '.join(domains)}")
     checkpoint = cfg.checkpoint or cfg.run / "checkpoints" / "latest.pt"
     config, _ = load_run(cfg.run, checkpoint)
     seeds = episode_seeds(cfg.seed, cfg.episodes)

@@ -213,6 +213,31 @@ class AppearanceSpec:
         return any(max(m.reflectance.high) > 0 for m in mats)
 
 
+def with_canonical(spec: AppearanceSpec, fields: list[str] | tuple[str, ...]) -> AppearanceSpec:
+    """``spec`` with each named field set back to the canonical look's value: a group
+    (``lighting``, ``table_texture``, ...) or one field of a group (``lighting.diffuse``).
+    The question it answers: how much of a domain's effect does this field carry?"""
+    canonical = AppearanceSpec()
+    groups = [f.name for f in dataclasses.fields(AppearanceSpec) if f.name != "name"]
+    for path in fields:
+        group, _, leaf = path.partition(".")
+        if group not in groups:
+            raise AppearanceError(
+                f"unknown appearance field {path!r}; valid: {', '.join(groups)} (or GROUP.FIELD)"
+            )
+        if not leaf:
+            spec = dataclasses.replace(spec, **{group: getattr(canonical, group)})
+            continue
+        sub, canonical_sub = getattr(spec, group), getattr(canonical, group)
+        leaves = [f.name for f in dataclasses.fields(sub)]
+        if leaf not in leaves:
+            raise AppearanceError(f"unknown appearance field {path!r}; {group} has {', '.join(leaves)}")
+        spec = dataclasses.replace(
+            spec, **{group: dataclasses.replace(sub, **{leaf: getattr(canonical_sub, leaf)})}
+        )
+    return spec
+
+
 # --- parsing -----------------------------------------------------------------------------------
 
 

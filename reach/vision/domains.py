@@ -11,10 +11,17 @@ Every env asks :func:`make_renderer` for its renderer; the task never branches o
 - ``readings:WORLD`` or ``readings:WORLD:NOISE``: the world is rendered in domain WORLD,
   and the agent is fed synthetic images drawn from the arm's joint readings (plus
   Gaussian reading noise of NOISE radians), the fix Zhang et al. used on the real robot.
+- ``BASE~FIELD[+FIELD...]``: appearance domain BASE (a preset or a file) with the named
+  fields set back to the canonical look (``realistic~lighting``,
+  ``realistic~lighting.headlight_ambient+camera``): which of a room's differences costs
+  a policy its success. The episodes (poses, targets) are those of every other domain.
+  In a list of domains (``reach eval``, ``reach frames``), ``BASE~*`` stands for one such
+  domain per group in which BASE differs from the canonical look.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,13 +32,14 @@ import numpy as np
 from reach.sim.physics import ArmPhysics
 from reach.sim.registry import UnknownNameError
 from reach.sim.render import MujocoRenderer, Renderer, RenderSettings
-from reach.vision.appearance import AppearanceSpec, load_appearance, sample
+from reach.vision.appearance import AppearanceError, AppearanceSpec, load_appearance, sample, with_canonical
 from reach.vision.apply import ModelHandles, apply
 from reach.vision.effects import CameraEffects
 from reach.vision.presets import PRESETS
 from reach.vision.synthetic import SyntheticRenderer
 
 READINGS = "readings"
+CANONICAL_MARK = "~"
 APPEARANCE_SUFFIXES = (".yaml", ".yml", ".toml")
 
 
@@ -159,6 +167,75 @@ def is_path(name: str) -> bool:
     return name.lower().endswith(APPEARANCE_SUFFIXES) or "/" in name
 
 
+def _split_canonical(name: str) -> tuple[str, list[str]] | None:
+    """``(BASE, fields)`` of a ``BASE~FIELD[+FIELD]`` name, or ``None`` (``~/room.yaml``, a
+    file named ``a~b.yaml``, and any other name keep their meaning)."""
+    base, mark, fields = name.rpartition(CANONICAL_MARK)
+    if not mark or not base or fields.lower().endswith(APPEARANCE_SUFFIXES) or "/" in fields:
+        return None
+    return base, fields.split("+")
+
+
+def _base_appearance(name: str, base: str) -> AppearanceSpec:
+    """The spec of ``base``, the part of ``name`` before ``~``; refused clearly if it has none."""
+    try:
+        return appearance_of(base)
+    except UnknownNameError:
+        valid = ", ".join([*PRESETS, "PATH.yaml|.toml"])
+        where = f"domain {name!r}: {base!r} is not an appearance domain"
+        raise UnknownNameError(f"{where}; before {CANONICAL_MARK} give one of {valid}") from None
+
+
+def appearance_of(name: str) -> AppearanceSpec:
+    """The appearance spec of an appearance domain: a preset, a file or ``BASE~FIELDS``."""
+    split = _split_canonical(name)
+    if split is not None:
+        base, fields = split
+        if not all(fields):
+            raise ValueError(f"domain {name!r}: write BASE~FIELD or BASE~FIELD+FIELD")
+        spec = _base_appearance(name, base)
+        try:
+            spec = with_canonical(spec, fields)
+        except AppearanceError as exc:
+            raise AppearanceError(f"domain {name!r}: {exc}") from None
+        return dataclasses.replace(spec, name=name)
+    if is_path(name):
+        return load_appearance(Path(name))
+    if name in PRESETS:
+        return PRESETS[name]
+    raise UnknownNameError(f"{name!r} is not an appearance domain")
+
+
+def expand_domains(names: list[str]) -> list[str]:
+    """``names`` with each ``BASE~*`` replaced by one ``BASE~GROUP`` per appearance group in
+    which BASE differs from the canonical look (``realistic~*``: ``realistic~colors``, ...)."""
+    out: list[str] = []
+    canonical = AppearanceSpec()
+    for name in names:
+        base, mark, rest = name.rpartition(CANONICAL_MARK)
+        if not (mark and base and rest == "*"):
+            out.append(name)
+            continue
+        spec = _base_appearance(name, base)
+        groups = [
+            f.name
+            for f in dataclasses.fields(AppearanceSpec)
+            if f.name != "name" and getattr(spec, f.name) != getattr(canonical, f.name)
+        ]
+        out.extend(f"{base}{CANONICAL_MARK}{group}" for group in groups)
+    return out
+
+
+def domain_list(text: str) -> list[str]:
+    """A comma-separated list of domains, ``BASE~*`` expanded, each checked."""
+    names = expand_domains([d.strip() for d in text.split(",") if d.strip()])
+    if not names:
+        raise ValueError("domains: give at least one domain")
+    for name in names:
+        check_domain(name)
+    return names
+
+
 def _parse_readings(name: str) -> tuple[str, float]:
     parts = name.split(":")
     if len(parts) not in (2, 3) or not parts[1]:
@@ -183,10 +260,12 @@ def check_domain(name: str) -> None:
         raise ValueError(f"domain must be a non-empty string, got {name!r}")
     if name.startswith(f"{READINGS}:"):
         check_domain(_parse_readings(name)[0])
+    elif _split_canonical(name) is not None:
+        appearance_of(name)
     elif is_path(name):
         load_appearance(name)
     elif name not in DOMAINS:
-        valid = [*domain_names(), "readings:WORLD[:NOISE]", "PATH.yaml|.toml"]
+        valid = [*domain_names(), "readings:WORLD[:NOISE]", "PATH.yaml|.toml", "BASE~FIELD[+FIELD]"]
         raise UnknownNameError(f"unknown domain {name!r}; valid: {', '.join(valid)}")
 
 
@@ -198,6 +277,6 @@ def make_renderer(name: str, target: RenderTarget) -> Renderer:
         physics = _need_arm(target, name)
         synthetic = SyntheticRenderer(physics, target.width, target.height, reading_noise=noise)
         return ReadingsRenderer(make_renderer(world, target), synthetic)
-    if is_path(name):
-        return DomainRenderer(target, load_appearance(Path(name)), name)
+    if _split_canonical(name) is not None or is_path(name):
+        return DomainRenderer(target, appearance_of(name), name)
     return DOMAINS[name](target)

@@ -10,7 +10,7 @@ import numpy as np
 
 from reach.io import atomic_write_bytes
 from reach.sim import get_task, make_env
-from reach.vision.domains import check_domain
+from reach.vision.domains import domain_list
 
 
 @dataclass(frozen=True)
@@ -22,7 +22,7 @@ class FramesConfig:
     task: str = "reach-3dof"
     """Registered task name."""
     domains: str = "synthetic,sim,randomized,realistic"
-    """Comma-separated domains, one row each (names, appearance files, readings:WORLD)."""
+    """Comma-separated domains, one row each (names, appearance files, readings:WORLD, BASE~FIELD, BASE~*)."""
     episodes: int = 6
     """Episodes (columns) per domain; episode i uses seed ``seed + i`` in every row."""
     seed: int = 0
@@ -34,12 +34,7 @@ class FramesConfig:
 
     def domain_list(self) -> list[str]:
         """The domains, validated."""
-        names = [d.strip() for d in self.domains.split(",") if d.strip()]
-        if not names:
-            raise ValueError("domains: give at least one domain")
-        for name in names:
-            check_domain(name)
-        return names
+        return domain_list(self.domains)
 
 
 def observation_grid(cfg: FramesConfig) -> np.ndarray:

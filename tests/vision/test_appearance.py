@@ -18,6 +18,7 @@ from reach.vision.appearance import (
     parse_appearance,
     sample,
     to_data,
+    with_canonical,
 )
 from reach.vision.presets import CANONICAL, PRESETS, RANDOMIZED, RANDOMIZED_WIDE, REALISTIC
 
@@ -188,3 +189,28 @@ def test_parse_accepts_ranges_as_tables_and_pairs() -> None:
     assert spec.colors.target == Range((0.8, 0.0, 0.0), (1.0, 0.2, 0.2))
     assert parse_appearance(to_data(spec)) == spec
     assert parse_appearance({}) == AppearanceSpec()
+
+
+def test_with_canonical_sets_back_a_group_or_one_field_and_nothing_else() -> None:
+    group = with_canonical(REALISTIC, ["lighting"])
+    assert group.lighting == CANONICAL.lighting
+    leaf = with_canonical(REALISTIC, ["lighting.headlight_ambient", "camera"])
+    assert leaf.lighting.headlight_ambient == CANONICAL.lighting.headlight_ambient
+    assert leaf.lighting.diffuse == REALISTIC.lighting.diffuse
+    assert leaf.camera == CANONICAL.camera
+    for spec in (group, leaf):
+        changed = {
+            f.name for f in dataclasses.fields(spec) if getattr(spec, f.name) != getattr(REALISTIC, f.name)
+        }
+        assert changed == ({"lighting"} if spec is group else {"lighting", "camera"})
+    everything = [f.name for f in dataclasses.fields(AppearanceSpec) if f.name != "name"]
+    assert dataclasses.replace(with_canonical(REALISTIC, everything), name="sim") == CANONICAL
+
+
+@pytest.mark.parametrize(
+    ("field", "match"),
+    [("light", "unknown appearance field 'light'; valid: colors"), ("lighting.glow", "lighting has count")],
+)
+def test_with_canonical_refuses_unknown_fields_naming_them(field: str, match: str) -> None:
+    with pytest.raises(AppearanceError, match=match):
+        with_canonical(REALISTIC, [field])

@@ -15,7 +15,14 @@ from reach.sim.physics import ArmPhysics
 from reach.sim.registry import get_task
 from reach.sim.render import MujocoRenderer, RenderSettings
 from reach.vision.appearance import AppearanceSpec, fixed
-from reach.vision.domains import DomainRenderer, ReadingsRenderer, RenderTarget, domain_names
+from reach.vision.domains import (
+    DomainRenderer,
+    ReadingsRenderer,
+    RenderTarget,
+    domain_list,
+    domain_names,
+    expand_domains,
+)
 from reach.vision.presets import CANONICAL
 from reach.vision.synthetic import PinholeCamera, SyntheticRenderer
 
@@ -258,6 +265,13 @@ def test_readings_mode_feeds_synthetic_and_keeps_the_world() -> None:
         ("readings:synthetic", "rendered one"),
         ("readings:mars", "unknown domain 'mars'"),
         ("rooms/none.yaml", "not found"),
+        ("realistic~light", "domain 'realistic~light': unknown appearance field 'light'"),
+        ("realistic~lighting.glow", "lighting has count"),
+        ("synthetic~lighting", "'synthetic' is not an appearance domain"),
+        ("mars~camera", "'mars' is not an appearance domain"),
+        ("realistic~", "BASE~FIELD"),
+        ("realistic~camera+", "BASE~FIELD"),
+        ("readings:realistic~light", "unknown appearance field 'light'"),
     ],
 )
 def test_bad_domain_names_are_refused(domain: str, match: str) -> None:
@@ -277,3 +291,44 @@ def test_appearance_file_as_domain(tmp_path) -> None:
     obs, _ = env.reset(seed=0)
     sim = make_env("reach-3dof", domain="sim", image_size=32).reset(seed=0)[0]
     assert obs.shape == sim.shape and not np.array_equal(obs, sim)
+
+
+def test_canonical_fields_domain_takes_back_what_it_names() -> None:
+    """``realistic~GROUPS`` with every group set back renders exactly ``sim``; one group set
+    back changes the image and keeps the episode."""
+    groups = [f.name for f in dataclasses.fields(AppearanceSpec) if f.name != "name"]
+
+    def first(domain: str) -> tuple[np.ndarray, dict]:
+        env = make_env("reach-3dof", domain=domain, image_size=32)
+        obs, info = env.reset(seed=3)
+        env.close()
+        return obs, info
+
+    sim, sim_info = first("sim")
+    assert np.array_equal(first("realistic~" + "+".join(groups))[0], sim)
+    realistic, _ = first("realistic")
+    no_camera, info = first("realistic~camera")
+    assert not np.array_equal(no_camera, realistic) and not np.array_equal(no_camera, sim)
+    assert np.array_equal(info["joint_angles"], sim_info["joint_angles"])
+    assert np.array_equal(info["target"], sim_info["target"])
+    assert np.array_equal(first("readings:realistic~camera")[0], first("readings:realistic")[0])
+
+
+def test_canonical_fields_of_an_appearance_file(tmp_path) -> None:
+    path = tmp_path / "green.toml"
+    path.write_text("[colors]\ntarget = [0.1, 0.9, 0.1]\n")
+    env = make_env("reach-3dof", domain=f"{path}~colors", image_size=32)
+    sim = make_env("reach-3dof", domain="sim", image_size=32).reset(seed=0)[0]
+    assert np.array_equal(env.reset(seed=0)[0], sim)
+
+
+def test_star_expands_to_one_domain_per_group_that_differs() -> None:
+    assert expand_domains(["sim", "dim-room~*", "moved-camera~*"]) == [
+        "sim",
+        "dim-room~lighting",
+        "dim-room~effects",
+        "moved-camera~camera",
+    ]
+    assert len(domain_list("realistic~*")) == 10
+    with pytest.raises(ValueError, match="'synthetic' is not an appearance domain"):
+        domain_list("sim,synthetic~*")
