@@ -113,3 +113,13 @@ def test_frames_grid_rows_per_domain_and_randomized_episodes_differ(tmp_path: Pa
     tiles = [row[2:-2, s + 2 : s + 2 + 24] for s in starts]
     backgrounds = {t[:3, :3].tobytes() for t in tiles}
     assert len(backgrounds) == 3, "randomized episodes share a background colour"
+
+
+def test_frames_star_domain_gives_a_row_per_group(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "f.png"
+    args = ["frames", "--domains", "sim,dim-room~*", "--episodes", "2", "--image-size", "24", "--scale", "1"]
+    assert main([*args, "--out", str(out)]) == 0
+    assert cv2.imread(str(out)).shape[0] == 3 * (24 + 4)  # sim, dim-room~lighting, dim-room~effects
+    assert main(["frames", "--domains", "realistic~glow", "--out", str(tmp_path / "g.png")]) == 2
+    assert "unknown appearance field 'glow'" in capsys.readouterr().err
+    assert not (tmp_path / "g.png").exists()
