@@ -139,7 +139,9 @@ REALISTIC = AppearanceSpec(
 def _cover(train: object, held_out: object, margin: float) -> object:
     """``train`` widened, field by field, to take in ``held_out``'s value: each range becomes
     the hull of both, grown by ``margin`` of its width on each side (within the field's
-    bounds); counts take the hull, pattern kinds the union, shadows their chance."""
+    bounds); ``[low, high]`` counts take the hull, choice lists (pattern kinds, shapes) the
+    union, switches (shadows) are on if either is. Other fields (names, clearances, the
+    shadow chance) keep the training spec's value."""
     out = {}
     for f in dataclasses.fields(train):
         a, b = getattr(train, f.name), getattr(held_out, f.name)
@@ -152,13 +154,13 @@ def _cover(train: object, held_out: object, margin: float) -> object:
             )
         elif dataclasses.is_dataclass(a):
             out[f.name] = _cover(a, b, margin)
-        elif f.name == "kinds":
+        elif "choices" in f.metadata:
             out[f.name] = a + tuple(k for k in b if k not in a)
-        elif f.name == "count":
+        elif isinstance(a, tuple) and "bounds" in f.metadata:
             out[f.name] = (min(a[0], b[0]), max(a[1], b[1]))
-        elif f.name == "shadows":
+        elif isinstance(a, bool):
             out[f.name] = a or b
-        else:  # names, shape lists, clearances: the training spec's
+        else:
             out[f.name] = a
     return dataclasses.replace(train, **out)
 
