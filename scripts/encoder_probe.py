@@ -27,7 +27,6 @@ seeds, held out from training resets).
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
@@ -82,13 +81,12 @@ def errors(predicted: torch.Tensor, labels: torch.Tensor) -> np.ndarray:
 
 def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) -> None:
     """Print the held-out error of a run's auxiliary localization head."""
-    from reach.checkpoint import load_checkpoint
-    from reach.eval.harness import agent_for
+    from reach.eval.harness import agent_for, load_run
     from reach.sim import make_env
     from reach.train import EVAL_SEED_BASE, RunDir, env_kwargs_from
 
-    config = json.loads(RunDir(run).config.read_text())
     ck = checkpoint or RunDir(run).latest
+    config, state = load_run(run, ck)  # refuses a folder that is not a run, or a bad config
     env = make_env(config["task"], **env_kwargs_from(config, domain))
     agent = agent_for(str(run), str(ck), config, env)
     env.close()
@@ -99,7 +97,7 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     # Fingertip and target xy first; with aux_links, the link directions follow.
     per_frame = localization_errors(agent.localize(x.numpy(), chunk=512), y.numpy())
     err, med = per_frame.mean(axis=0), np.median(per_frame, axis=0)
-    step = load_checkpoint(ck)["step"]
+    step = state["step"]
     print(
         f"{run} at step {step}, {domain}, {len(x)} frames of {episodes} held-out episodes: "
         f"fingertip {err[0]:.3f} m, target {err[1]:.3f} m (medians {med[0]:.3f}, {med[1]:.3f} m)"
