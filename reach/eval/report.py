@@ -13,6 +13,7 @@ import base64
 import html
 import io
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -308,7 +309,7 @@ def markdown(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]], figs
             for pair, diff in ev.get("paired", {}).items():
                 lo, hi = diff["success_rate"]["ci95"]
                 lines.append(
-                    f"- {_row_label(ev)}, {pair}: success difference {diff['success_rate']['mean']:+.1%} "
+                    f"- {_row_label(ev)}, `{pair}`: success difference {diff['success_rate']['mean']:+.1%} "
                     f"[{lo:+.1%}, {hi:+.1%}] ({path.parent.name}/{path.name})"
                 )
         lines.append("")
@@ -332,6 +333,12 @@ def markdown(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]], figs
             )
         lines.append("")
     return "\n".join(lines)
+
+
+def _inline(text: str) -> str:
+    """Escaped text with `code spans` as <code> (domain names such as ``a~b - c~d`` are
+    written as code in report.md: markdown would strike through between two tildes)."""
+    return re.sub(r"`([^`]*)`", r"<code>\1</code>", html.escape(text))
 
 
 def to_html(md: str, figs: dict[str, bytes]) -> str:
@@ -363,9 +370,9 @@ def to_html(md: str, figs: dict[str, bytes]) -> str:
         elif line.startswith("# "):
             body.append(f"<h1>{html.escape(line[2:])}</h1>")
         elif line.startswith("- "):
-            body.append(f"<p>{html.escape(line[2:])}</p>")
+            body.append(f"<p>{_inline(line[2:])}</p>")
         elif line:
-            body.append(f"<p>{html.escape(line)}</p>")
+            body.append(f"<p>{_inline(line)}</p>")
     if in_table:
         body.append("</table>")
     style = (

@@ -26,10 +26,12 @@ def test_report_has_every_section_and_figure(run_dir: Path, tmp_path: Path) -> N
     ):
         assert section in md
     assert "| dqn on sim (seed 0) |" in md
+    assert "dqn on sim (seed 0), `sim - synthetic`: success difference" in md  # code: a~b - c~d strikes
     for fig in ("transfer_matrix.png", "learning_curves.png", "final_distance.png", "frames.png"):
         assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 4 and "<table>" in page
+    assert "<code>sim - synthetic</code>: success difference" in page
     assert 'src="transfer_matrix.png' not in page  # self-contained
 
 
