@@ -213,12 +213,23 @@ class AppearanceSpec:
         return any(max(m.reflectance.high) > 0 for m in mats)
 
 
+def appearance_groups() -> list[str]:
+    """The groups of an appearance spec (``colors``, ``table_texture``, ..., ``effects``)."""
+    return [f.name for f in dataclasses.fields(AppearanceSpec) if f.name != "name"]
+
+
+def differing_groups(spec: AppearanceSpec) -> list[str]:
+    """The groups in which ``spec`` differs from the canonical look."""
+    canonical = AppearanceSpec()
+    return [g for g in appearance_groups() if getattr(spec, g) != getattr(canonical, g)]
+
+
 def with_canonical(spec: AppearanceSpec, fields: list[str] | tuple[str, ...]) -> AppearanceSpec:
     """``spec`` with each named field set back to the canonical look's value: a group
     (``lighting``, ``table_texture``, ...) or one field of a group (``lighting.diffuse``).
     The question it answers: how much of a domain's effect does this field carry?"""
     canonical = AppearanceSpec()
-    groups = [f.name for f in dataclasses.fields(AppearanceSpec) if f.name != "name"]
+    groups = appearance_groups()
     for path in fields:
         group, _, leaf = path.partition(".")
         if group not in groups:

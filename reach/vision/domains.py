@@ -32,7 +32,14 @@ import numpy as np
 from reach.sim.physics import ArmPhysics
 from reach.sim.registry import UnknownNameError
 from reach.sim.render import MujocoRenderer, Renderer, RenderSettings
-from reach.vision.appearance import AppearanceError, AppearanceSpec, load_appearance, sample, with_canonical
+from reach.vision.appearance import (
+    AppearanceError,
+    AppearanceSpec,
+    differing_groups,
+    load_appearance,
+    sample,
+    with_canonical,
+)
 from reach.vision.apply import ModelHandles, apply
 from reach.vision.effects import CameraEffects
 from reach.vision.presets import PRESETS
@@ -210,19 +217,13 @@ def expand_domains(names: list[str]) -> list[str]:
     """``names`` with each ``BASE~*`` replaced by one ``BASE~GROUP`` per appearance group in
     which BASE differs from the canonical look (``realistic~*``: ``realistic~colors``, ...)."""
     out: list[str] = []
-    canonical = AppearanceSpec()
     for name in names:
-        base, mark, rest = name.rpartition(CANONICAL_MARK)
-        if not (mark and base and rest == "*"):
+        split = _split_canonical(name)
+        if split is None or split[1] != ["*"]:
             out.append(name)
             continue
-        spec = _base_appearance(name, base)
-        groups = [
-            f.name
-            for f in dataclasses.fields(AppearanceSpec)
-            if f.name != "name" and getattr(spec, f.name) != getattr(canonical, f.name)
-        ]
-        out.extend(f"{base}{CANONICAL_MARK}{group}" for group in groups)
+        base = split[0]
+        out.extend(f"{base}{CANONICAL_MARK}{g}" for g in differing_groups(_base_appearance(name, base)))
     return out
 
 
@@ -260,10 +261,8 @@ def check_domain(name: str) -> None:
         raise ValueError(f"domain must be a non-empty string, got {name!r}")
     if name.startswith(f"{READINGS}:"):
         check_domain(_parse_readings(name)[0])
-    elif _split_canonical(name) is not None:
+    elif _split_canonical(name) is not None or is_path(name):
         appearance_of(name)
-    elif is_path(name):
-        load_appearance(name)
     elif name not in DOMAINS:
         valid = [*domain_names(), "readings:WORLD[:NOISE]", "PATH.yaml|.toml", "BASE~FIELD[+FIELD]"]
         raise UnknownNameError(f"unknown domain {name!r}; valid: {', '.join(valid)}")

@@ -13,6 +13,7 @@ from reach.vision.appearance import (
     AppearanceError,
     AppearanceSpec,
     Range,
+    appearance_groups,
     dump_appearance,
     load_appearance,
     parse_appearance,
@@ -203,7 +204,7 @@ def test_with_canonical_sets_back_a_group_or_one_field_and_nothing_else() -> Non
             f.name for f in dataclasses.fields(spec) if getattr(spec, f.name) != getattr(REALISTIC, f.name)
         }
         assert changed == ({"lighting"} if spec is group else {"lighting", "camera"})
-    everything = [f.name for f in dataclasses.fields(AppearanceSpec) if f.name != "name"]
+    everything = appearance_groups()
     assert dataclasses.replace(with_canonical(REALISTIC, everything), name="sim") == CANONICAL
 
 

@@ -14,7 +14,7 @@ from reach.sim.model import ARM_PREFIX, CAMERA, build_model
 from reach.sim.physics import ArmPhysics
 from reach.sim.registry import get_task
 from reach.sim.render import MujocoRenderer, RenderSettings
-from reach.vision.appearance import AppearanceSpec, fixed
+from reach.vision.appearance import AppearanceSpec, appearance_groups, fixed
 from reach.vision.domains import (
     DomainRenderer,
     ReadingsRenderer,
@@ -296,7 +296,7 @@ def test_appearance_file_as_domain(tmp_path) -> None:
 def test_canonical_fields_domain_takes_back_what_it_names() -> None:
     """``realistic~GROUPS`` with every group set back renders exactly ``sim``; one group set
     back changes the image and keeps the episode."""
-    groups = [f.name for f in dataclasses.fields(AppearanceSpec) if f.name != "name"]
+    groups = appearance_groups()
 
     def first(domain: str) -> tuple[np.ndarray, dict]:
         env = make_env("reach-3dof", domain=domain, image_size=32)
