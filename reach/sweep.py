@@ -23,7 +23,7 @@ Sweep file (TOML)::
     agents = ["dqn"]                      # dqn, ddpg
     tasks = ["reach-3dof"]
     train_domains = ["synthetic", "randomized"]
-    eval_domains = ["synthetic", "sim", "realistic"]
+    eval_domains = ["synthetic", "sim", "realistic"]   # also files, BASE~FIELD, BASE~*, readings:WORLD
     seeds = [0, 1, 2]
     steps = 150000                        # training steps per trial
     eval_episodes = 100                   # per evaluation domain
@@ -148,9 +148,14 @@ class Trial:
 
     @property
     def name(self) -> str:
-        """Folder name: agent-task-domain-sSEED, the domain made path-safe."""
-        domain = Path(self.domain).stem if "/" in self.domain or "." in self.domain else self.domain
-        safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in domain)
+        """Folder name: agent-task-domain-sSEED, the domain made path-safe (an appearance
+        file by its stem, ``BASE~FIELDS`` as ``BASE_FIELDS``)."""
+        from reach.vision.domains import split_canonical
+
+        split = split_canonical(self.domain)
+        base, fields = split if split is not None else (self.domain, [])
+        domain = Path(base).stem if "/" in base or "." in base else base
+        safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in "_".join([domain, *fields]))
         return f"{self.agent}-{self.task}-{safe}-s{self.seed}"
 
 
@@ -170,14 +175,24 @@ def _strings(path: Path, data: dict[str, Any], key: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _domains(path: Path, names: tuple[str, ...]) -> tuple[str, ...]:
-    """Appearance files named relative to the sweep file, made absolute (workers run elsewhere)."""
-    from reach.vision.domains import is_path
+def _domains(path: Path, data: dict[str, Any], key: str) -> tuple[str, ...]:
+    """The domains listed under ``key``: appearance files named relative to the sweep file made
+    absolute (workers run elsewhere), each ``BASE~*`` expanded to one ``BASE~GROUP`` per
+    appearance group in which BASE differs from ``sim`` (as ``reach eval`` does)."""
+    from reach.vision.domains import expand_domains, is_path
 
-    return tuple(
+    absolute = [
         str((path.parent / name).resolve()) if is_path(name) and not Path(name).is_absolute() else name
-        for name in names
-    )
+        for name in _strings(path, data, key)
+    ]
+    try:
+        names = expand_domains(absolute)
+    except ValueError as exc:
+        raise _fail(path, f"{key}: {exc}") from exc
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise _fail(path, f"{key} lists {twice[0]} twice once each BASE~* is expanded")
+    return tuple(names)
 
 
 def _coerce(path: Path, where: str, default: Any, value: Any) -> Any:
@@ -263,8 +278,8 @@ def load_sweep(path: Path) -> SweepSpec:
     spec = SweepSpec(
         agents=agents,
         tasks=_strings(path, data, "tasks"),
-        train_domains=_domains(path, _strings(path, data, "train_domains")),
-        eval_domains=_domains(path, _strings(path, data, "eval_domains")),
+        train_domains=_domains(path, data, "train_domains"),
+        eval_domains=_domains(path, data, "eval_domains"),
         seeds=tuple(seeds),
         exact_resume=exact,
         resources=resources,

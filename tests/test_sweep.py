@@ -88,6 +88,9 @@ def _metrics(run: Path) -> list[dict]:
         (lambda s: s.replace("[train]\n", "[train]\nseed = 3\n"), "train\\] has unknown keys \\['seed'\\]"),
         (lambda s: s + "\n[[", "not valid TOML"),
         (lambda s: s.replace('["sim"]', '["a/look.yaml", "b/look.yaml"]'), "share the folder"),
+        (lambda s: s.replace('"sim", "synthetic"]', '"realistic~*", "realistic~lighting"]'), "ting twice"),
+        (lambda s: s.replace('"sim", "synthetic"]', '"nowhere~*"]'), "eval_domains: .*not an appearance"),
+        (lambda s: s.replace('train_domains = ["sim"]', 'train_domains = ["sim~*"]'), "train_domains: .*sim"),
     ],
 )
 def test_bad_sweep_files_are_refused(tmp_path: Path, edit: object, match: str) -> None:
@@ -95,6 +98,19 @@ def test_bad_sweep_files_are_refused(tmp_path: Path, edit: object, match: str) -
     path.write_text(edit(path.read_text()))  # type: ignore[operator]
     with pytest.raises(SweepError, match=match):
         load_sweep(path)
+
+
+def test_base_tilde_star_expands_as_in_reach_eval_and_names_each_trial_apart(tmp_path: Path) -> None:
+    from reach.vision.domains import expand_domains
+
+    path = _sweep_file(tmp_path, domains='["realistic~lighting", "realistic~colors"]')
+    path.write_text(path.read_text().replace('"sim", "synthetic"]', '"sim", "realistic~*"]'))
+    spec = load_sweep(path)
+    groups = expand_domains(["realistic~*"])
+    assert "realistic~lighting" in groups and len(groups) >= 2
+    assert spec.eval_domains == ("sim", *groups)
+    names = [t.name for t in trials(spec)]
+    assert names == ["dqn-reach-3dof-realistic_lighting-s0", "dqn-reach-3dof-realistic_colors-s0"]
 
 
 def test_optional_train_options_reach_each_trial(tmp_path: Path) -> None:

@@ -174,7 +174,7 @@ def is_path(name: str) -> bool:
     return name.lower().endswith(APPEARANCE_SUFFIXES) or "/" in name
 
 
-def _split_canonical(name: str) -> tuple[str, list[str]] | None:
+def split_canonical(name: str) -> tuple[str, list[str]] | None:
     """``(BASE, fields)`` of a ``BASE~FIELD[+FIELD]`` name, or ``None`` (``~/room.yaml``, a
     file named ``a~b.yaml``, and any other name keep their meaning)."""
     base, mark, fields = name.rpartition(CANONICAL_MARK)
@@ -195,7 +195,7 @@ def _base_appearance(name: str, base: str) -> AppearanceSpec:
 
 def appearance_of(name: str) -> AppearanceSpec:
     """The appearance spec of an appearance domain: a preset, a file or ``BASE~FIELDS``."""
-    split = _split_canonical(name)
+    split = split_canonical(name)
     if split is not None:
         base, fields = split
         if not all(fields):
@@ -218,7 +218,7 @@ def expand_domains(names: list[str]) -> list[str]:
     which BASE differs from the canonical look (``realistic~*``: ``realistic~colors``, ...)."""
     out: list[str] = []
     for name in names:
-        split = _split_canonical(name)
+        split = split_canonical(name)
         if split is None or split[1] != ["*"]:
             out.append(name)
             continue
@@ -261,7 +261,7 @@ def check_domain(name: str) -> None:
         raise ValueError(f"domain must be a non-empty string, got {name!r}")
     if name.startswith(f"{READINGS}:"):
         check_domain(_parse_readings(name)[0])
-    elif _split_canonical(name) is not None or is_path(name):
+    elif split_canonical(name) is not None or is_path(name):
         appearance_of(name)
     elif name not in DOMAINS:
         valid = [*domain_names(), "readings:WORLD[:NOISE]", "PATH.yaml|.toml", "BASE~FIELD[+FIELD]"]
@@ -276,6 +276,6 @@ def make_renderer(name: str, target: RenderTarget) -> Renderer:
         physics = _need_arm(target, name)
         synthetic = SyntheticRenderer(physics, target.width, target.height, reading_noise=noise)
         return ReadingsRenderer(make_renderer(world, target), synthetic)
-    if _split_canonical(name) is not None or is_path(name):
+    if split_canonical(name) is not None or is_path(name):
         return DomainRenderer(target, appearance_of(name), name)
     return DOMAINS[name](target)
