@@ -111,6 +111,8 @@ def test_base_tilde_star_expands_as_in_reach_eval_and_names_each_trial_apart(tmp
     assert spec.eval_domains == ("sim", *groups)
     names = [t.name for t in trials(spec)]
     assert names == ["dqn-reach-3dof-realistic_lighting-s0", "dqn-reach-3dof-realistic_colors-s0"]
+    room = [Trial("dqn", "reach-3dof", f"/abs/rooms/look.yaml~{g}", 0).name for g in ("lighting", "colors")]
+    assert room == ["dqn-reach-3dof-look_lighting-s0", "dqn-reach-3dof-look_colors-s0"]
 
 
 def test_optional_train_options_reach_each_trial(tmp_path: Path) -> None:
