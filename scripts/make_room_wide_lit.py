@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from reach.io import atomic_write_text
 from reach.vision.appearance import Range, dump_appearance, span
 from reach.vision.presets import RANDOMIZED_WIDE, REALISTIC
 
@@ -43,9 +42,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/rooms/randomized-wide-lit.yaml"))
     args = parser.parse_args()
-    path = dump_appearance(wide_lit(), args.out)
-    header = "# Written by scripts/make_room_wide_lit.py: randomized-wide, lighting near realistic's.\n"
-    atomic_write_text(path, header + path.read_text())
+    header = "Written by scripts/make_room_wide_lit.py: randomized-wide, lighting near realistic's."
+    path = dump_appearance(wide_lit(), args.out, header=header)
     print(f"wrote {path}")
 
 

@@ -398,8 +398,9 @@ def load_appearance(path: str | Path) -> AppearanceSpec:
     return spec if "name" in data else dataclasses.replace(spec, name=path.stem)
 
 
-def dump_appearance(spec: AppearanceSpec, path: str | Path) -> Path:
-    """Write ``spec`` as YAML or TOML (by suffix), atomically."""
+def dump_appearance(spec: AppearanceSpec, path: str | Path, header: str = "") -> Path:
+    """Write ``spec`` as YAML or TOML (by suffix), atomically; ``header``'s lines open the file
+    as comments (``# ...``, read back by neither format)."""
     from reach.io import atomic_write_text
 
     path = Path(path)
@@ -412,7 +413,8 @@ def dump_appearance(spec: AppearanceSpec, path: str | Path) -> Path:
         text = tomli_w.dumps(data)
     else:
         raise AppearanceError(f"{path}: appearance files are .yaml, .yml or .toml")
-    return atomic_write_text(path, text)
+    comments = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
+    return atomic_write_text(path, comments + text)
 
 
 # --- sampling ----------------------------------------------------------------------------------

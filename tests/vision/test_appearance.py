@@ -28,7 +28,8 @@ from reach.vision.presets import CANONICAL, PRESETS, RANDOMIZED, RANDOMIZED_WIDE
 @pytest.mark.parametrize("name", ["sim", *PRESETS])
 def test_presets_round_trip_through_files(tmp_path: Path, name: str, suffix: str) -> None:
     spec = CANONICAL if name == "sim" else PRESETS[name]
-    path = dump_appearance(spec, tmp_path / f"a{suffix}")
+    path = dump_appearance(spec, tmp_path / f"a{suffix}", header="written by a test\nsecond line")
+    assert path.read_text().startswith("# written by a test\n# second line\n")
     assert load_appearance(path) == spec
 
 
