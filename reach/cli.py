@@ -15,6 +15,7 @@ from reach.bench.sweep import BenchSweepConfig
 from reach.bench.train import BenchTrainConfig
 from reach.classic import ClassicConfig
 from reach.demo import DemoConfig
+from reach.eval.compare import CompareConfig
 from reach.eval.harness import EvalConfig
 from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
@@ -42,6 +43,7 @@ Command = Union[  # noqa: UP007
     Annotated[EvalConfig, subcommand("eval", description=EvalConfig.__doc__)],
     Annotated[RecordConfig, subcommand("record", description=RecordConfig.__doc__)],
     Annotated[ReportConfig, subcommand("report", description=ReportConfig.__doc__)],
+    Annotated[CompareConfig, subcommand("compare", description=CompareConfig.__doc__)],
     Annotated[StudyConfig, subcommand("study", description=StudyConfig.__doc__)],
     Annotated[SweepConfig, subcommand("sweep", description=SweepConfig.__doc__)],
     Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
@@ -62,6 +64,7 @@ RUNNERS: dict[type, str] = {
     EvalConfig: "reach.eval.harness:evaluate_run",
     RecordConfig: "reach.eval.record:record_run",
     ReportConfig: "reach.eval.report:write_report",
+    CompareConfig: "reach.eval.compare:run",
     StudyConfig: "reach.eval.study:run_study",
     SweepConfig: "reach.sweep:run_sweep",
     ClassicConfig: "reach.classic:run",

@@ -92,7 +92,7 @@ def test_console_script_help() -> None:
         [sys.executable, "-m", "reach.cli", "--help"], capture_output=True, text=True, timeout=60
     )
     assert proc.returncode == 0
-    for command in ("bench", "frames", "demo"):
+    for command in ("bench", "frames", "demo", "compare"):
         assert command in proc.stdout
 
 

@@ -48,6 +48,13 @@ def _read_json(path: Path) -> dict[str, Any]:
     return data
 
 
+def read_eval(path: Path) -> dict[str, Any]:
+    """An eval JSON (reach eval --out), refused by name if it is missing or malformed."""
+    data = _read_json(path)
+    _check_eval(path, data)
+    return data
+
+
 def _check_eval(path: Path, data: dict[str, Any]) -> None:
     missing = {"run", "checkpoint", "seed", "episodes", "domains"} - set(data)
     if missing:
@@ -86,18 +93,14 @@ def collect(inputs: tuple[Path, ...]) -> tuple[list[tuple[Path, dict]], list[tup
             if not found:
                 raise ValueError(f"sweep folder {path} holds no finished trial (no */eval.json)")
             for eval_path in found:
-                data = _read_json(eval_path)
-                _check_eval(eval_path, data)
-                evals.append((eval_path, data))
+                evals.append((eval_path, read_eval(eval_path)))
         elif path.is_dir():
             config = _run_config(path)
             if config is None:
                 raise ValueError(f"{path} is not a run directory (no config.json)")
             runs.append((path, config))
         elif path.suffix.lower() == ".json":
-            data = _read_json(path)
-            _check_eval(path, data)
-            evals.append((path, data))
+            evals.append((path, read_eval(path)))
         else:
             raise FileNotFoundError(f"input not found or not a run directory / .json file: {path}")
     for _, data in evals:  # an eval's run contributes its learning curve too
