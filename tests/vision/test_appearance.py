@@ -4,6 +4,7 @@ realistic preset lies outside what randomized samples."""
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -216,3 +217,23 @@ def test_with_canonical_sets_back_a_group_or_one_field_and_nothing_else() -> Non
 def test_with_canonical_refuses_unknown_fields_naming_them(field: str, match: str) -> None:
     with pytest.raises(AppearanceError, match=match):
         with_canonical(REALISTIC, [field])
+
+
+def test_the_lit_room_file_is_what_its_script_writes_and_draws_near_realistic() -> None:
+    root = Path(__file__).resolve().parents[2]
+    spec_of = importlib.util.spec_from_file_location("make_room", root / "scripts" / "make_room_wide_lit.py")
+    script = importlib.util.module_from_spec(spec_of)  # type: ignore[arg-type]
+    spec_of.loader.exec_module(script)  # type: ignore[union-attr]
+    written = load_appearance(root / "docs" / "rooms" / "randomized-wide-lit.yaml")
+    assert written == script.wide_lit(), "docs/rooms/randomized-wide-lit.yaml is stale: run the script"
+    assert dataclasses.replace(written, lighting=RANDOMIZED_WIDE.lighting, name="x") == dataclasses.replace(
+        RANDOMIZED_WIDE, name="x"
+    ), "only the lighting differs from randomized-wide"
+    for f in dataclasses.fields(written.lighting):
+        lit, wide = getattr(written.lighting, f.name), getattr(RANDOMIZED_WIDE.lighting, f.name)
+        if isinstance(lit, Range):
+            real = np.array(getattr(REALISTIC.lighting, f.name).low)
+            assert lit.contains(real), f.name
+            assert wide.contains(np.array(lit.low)) and wide.contains(np.array(lit.high)), f.name
+            width = np.array(wide.high) - np.array(wide.low)
+            assert np.all(np.array(lit.high) - np.array(lit.low) <= 0.3 * width + 1e-4), f.name
