@@ -109,6 +109,10 @@ class DQNConfig:
     when above 0 (0: the encoder feeds the head directly)."""
     channels: tuple[int, int, int] = (16, 32, 32)
     """Widths of the three conv layers (images only)."""
+    input_norm: bool = False
+    """Standardize each image's channels over its pixels before the encoder (mean 0, spread
+    1): the room's overall brightness, contrast and colour cast are taken out, with no
+    knowledge of the target room (images only)."""
     shift_pad: int = 0
     """DrQ random-shift augmentation of image batches by up to this many pixels (0: off)."""
     munchausen_alpha: float = 0.9
@@ -250,9 +254,10 @@ class QNetwork(nn.Module):
         feature_dim: int,
         encoder: str,
         aux_dim: int = 0,
+        input_norm: bool = False,
     ) -> None:
         super().__init__()
-        self.encoder = make_encoder(obs_space, channels, encoder)
+        self.encoder = make_encoder(obs_space, channels, encoder, input_norm)
         d = self.encoder.out_dim
         self.trunk = nn.Identity()
         if feature_dim > 0:
@@ -310,6 +315,8 @@ class DQN:
         self.images = is_image_space(obs_space)
         if cfg.aux_weight > 0 and not self.images:
             raise ValueError(AUX_NEEDS_IMAGES)
+        if cfg.input_norm and not self.images:
+            raise ValueError("dqn.input_norm: standardizes images; this env observes vectors")
         self.aux_dim = aux_dim(cfg, n_joints)
         self.q = QNetwork(
             obs_space,
@@ -320,6 +327,7 @@ class DQN:
             cfg.feature_dim,
             cfg.encoder,
             self.aux_dim,
+            cfg.input_norm,
         ).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         # The averaged weights that the greedy policy acts with (``ema_tau``), else the online net.

@@ -50,14 +50,23 @@ def is_image_space(space: gym.spaces.Space) -> bool:
 
 
 class ConvEncoder(nn.Module):
-    """uint8 ``(B, H, W, C)`` images to features: /255 here, nowhere earlier."""
+    """uint8 ``(B, H, W, C)`` images to features: /255 here, nowhere earlier.
+
+    ``input_norm`` standardizes each image's channels over its pixels first (mean 0, spread
+    1; :func:`standardize`), so a room's overall brightness, contrast and colour cast do not
+    reach the convolutions: an invariance to global lighting that needs no knowledge of the
+    target room."""
 
     name, min_size = "conv", 36
 
     def __init__(
-        self, obs_shape: tuple[int, int, int], channels: tuple[int, int, int] = (16, 32, 32)
+        self,
+        obs_shape: tuple[int, int, int],
+        channels: tuple[int, int, int] = (16, 32, 32),
+        input_norm: bool = False,
     ) -> None:
         super().__init__()
+        self.input_norm = input_norm
         h, w, c = obs_shape
         if len(channels) != 3 or min(channels) < 1:
             raise ValueError(f"channels: three positive widths, got {channels}")
@@ -86,7 +95,15 @@ class ConvEncoder(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Encode a batch of uint8 HWC images."""
-        return self.net(obs.permute(0, 3, 1, 2).float().div_(255.0))
+        x = obs.permute(0, 3, 1, 2).float().div_(255.0)
+        return self.net(standardize(x) if self.input_norm else x)
+
+
+def standardize(x: torch.Tensor, floor: float = 0.02) -> torch.Tensor:
+    """Each image's channels ``(B, C, H, W)`` less their mean over the pixels, over their
+    standard deviation (at least ``floor``, so a flat channel is not blown up into noise)."""
+    std, mean = torch.std_mean(x, dim=(2, 3), keepdim=True)
+    return (x - mean) / std.clamp_min(floor)
 
 
 class SpatialSoftmax(nn.Module):
@@ -143,15 +160,19 @@ IMAGE_ENCODERS: tuple[str, ...] = ("conv", "keypoints")
 
 
 def make_encoder(
-    space: gym.spaces.Space, channels: tuple[int, int, int] = (16, 32, 32), image_encoder: str = "conv"
+    space: gym.spaces.Space,
+    channels: tuple[int, int, int] = (16, 32, 32),
+    image_encoder: str = "conv",
+    input_norm: bool = False,
 ) -> nn.Module:
     """An image encoder for uint8 images (``conv``: :class:`ConvEncoder`, ``keypoints``:
-    :class:`KeypointEncoder`), an MLP for flat vectors; anything else is refused."""
+    :class:`KeypointEncoder`; ``input_norm`` for either), an MLP for flat vectors; anything
+    else is refused."""
     if image_encoder not in IMAGE_ENCODERS:
         raise ValueError(f"image encoder: one of {', '.join(IMAGE_ENCODERS)}, got {image_encoder!r}")
     if is_image_space(space):
         cls = KeypointEncoder if image_encoder == "keypoints" else ConvEncoder
-        return cls(tuple(space.shape), channels)
+        return cls(tuple(space.shape), channels, input_norm)
     if isinstance(space, gym.spaces.Box) and len(space.shape) == 1:
         return MLPEncoder(space.shape[0])
     raise ValueError(f"observation space {space} is neither uint8 (H, W, C) images nor a flat vector")

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from reach.agents.dqn import DQN, DQNConfig
-from reach.agents.encoders import KeypointEncoder, SpatialSoftmax, make_encoder
+from reach.agents.encoders import KeypointEncoder, SpatialSoftmax, make_encoder, standardize
 from reach.agents.replay import Batch
 
 
@@ -63,6 +63,38 @@ def test_dqn_with_keypoints_and_trunk_updates() -> None:
     stats = agent.update(batch)
     assert np.isfinite(stats["loss"])
     assert any(not torch.equal(a, b) for a, b in zip(before, agent.q.encoder.parameters(), strict=True))
+
+
+def test_standardize_takes_out_each_channels_level_and_spread() -> None:
+    rng = torch.Generator().manual_seed(0)
+    x = torch.rand(2, 3, 16, 16, generator=rng)
+    y = standardize(x)
+    assert torch.allclose(y.mean(dim=(2, 3)), torch.zeros(2, 3), atol=1e-5)
+    assert torch.allclose(y.std(dim=(2, 3)), torch.ones(2, 3), atol=1e-4)
+    scale = torch.tensor([0.3, 0.6, 0.9]).view(1, 3, 1, 1)  # dimmer, tinted, lifted
+    assert torch.allclose(standardize(x * scale + 0.05), y, atol=1e-4)
+    flat = torch.full((1, 3, 8, 8), 0.4)
+    assert torch.equal(standardize(flat), torch.zeros(1, 3, 8, 8)), "a flat channel stays flat"
+
+
+@pytest.mark.parametrize("encoder", ["keypoints", "conv"])
+def test_input_norm_makes_the_encoder_blind_to_a_global_lighting_change(encoder: str) -> None:
+    space = gym.spaces.Box(0, 255, shape=(40, 40, 3), dtype=np.uint8)
+    torch.manual_seed(0)
+    plain, normed = (
+        make_encoder(space, image_encoder=encoder),
+        make_encoder(space, image_encoder=encoder, input_norm=True),
+    )
+    normed.load_state_dict(plain.state_dict())  # the same weights: input_norm adds none
+    obs = torch.from_numpy(np.random.default_rng(0).integers(0, 128, (2, 40, 40, 3), dtype=np.uint8))
+    brighter = obs * 2  # exact in uint8: every value below 128
+    with torch.no_grad():
+        blind = (normed(brighter) - normed(obs)).abs().max()
+        seeing = (plain(brighter) - plain(obs)).abs().max()
+    assert blind < 1e-5 < 1e-3 < seeing, (blind, seeing)
+    vectors = gym.spaces.Box(-1, 1, shape=(6,), dtype=np.float32)
+    with pytest.raises(ValueError, match=r"dqn\.input_norm"):
+        DQN(vectors, gym.spaces.Discrete(3), DQNConfig(input_norm=True), 10, torch.device("cpu"), 0)
 
 
 def test_linear_schedule_moves_from_start_to_end_and_stays_there() -> None:
