@@ -28,8 +28,8 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check reach tests
-	$(VENV)/bin/ruff format --check reach tests
+	$(VENV)/bin/ruff check reach tests scripts
+	$(VENV)/bin/ruff format --check reach tests scripts
 
 bench: $(STAMP)
 	$(VENV)/bin/reach bench env
