@@ -83,10 +83,11 @@ def run(cfg: CompareConfig) -> dict[str, Any]:
         raise ValueError(f"domains: each domain once, got {', '.join(names)}")
     diffs = compare(a, b, names)
     print(f"A: {cfg.a} ({a['run']})\nB: {cfg.b} ({b['run']})")
+    width = max(24, *map(len, diffs))
     for d, e in diffs.items():
         s, f = e["success_rate"], e["final_distance"]
         print(
-            f"  {d:<24} success {e['a']:6.1%} - {e['b']:6.1%} = {s['mean']:+.1%} "
+            f"  {d:<{width}} success {e['a']:6.1%} - {e['b']:6.1%} = {s['mean']:+.1%} "
             f"[{s['ci95'][0]:+.1%}, {s['ci95'][1]:+.1%}]  final distance {f['mean']:+.3f} m "
             f"[{f['ci95'][0]:+.3f}, {f['ci95'][1]:+.3f}]"
         )
