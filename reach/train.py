@@ -500,6 +500,7 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
         "freeze_encoder": False,
         "lr_end_factor": 1.0,
         "ema_tau": 0.0,
+        "input_norm": False,
     },
     "ddpg": {"ema_tau": 0.0},
 }
@@ -507,7 +508,8 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
 Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk; before
 session 9: no auxiliary loss; before session 10: a constant learning rate; before session
 12: no averaged weights; before session 16 of 2026-12-16: no pretraining, a trained
-encoder; DDPG runs before session 13: no averaged weights)."""
+encoder; before session 20 of 2026-12-17: images not standardized; DDPG runs before
+session 13: no averaged weights)."""
 
 
 def saved_agent_values(saved: dict[str, Any], agent: str) -> dict[str, Any]:

@@ -220,6 +220,10 @@ def test_resume_refuses_other_agent_hyperparameters_and_reads_old_runs_as_they_r
     # ... and without averaged greedy weights, so its checkpoints (no q_ema) still load.
     assert saved_agent_values(legacy, "dqn")["ema_tau"] == 0.0
     assert DQNConfig().ema_tau > 0
+    # ... and on images as rendered: resuming it with standardized inputs is refused.
+    normed = {"agent": "dqn", "dqn": {"gamma": 0.99, "munchausen_alpha": 0.0, "input_norm": True}}
+    with pytest.raises(CheckpointError, match=re.escape("--dqn.input-norm was False, now True")):
+        check_agent_hyperparameters(legacy, normed, Path("c"))
     # An old DDPG run asked to resume with averaged weights is refused by name.
     ddpg = {"agent": "ddpg", "ddpg": {"gamma": 0.95, "ema_tau": 0.001}}
     with pytest.raises(CheckpointError, match=re.escape("--ddpg.ema-tau was 0.0, now 0.001")):
