@@ -205,10 +205,11 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         },
     }
     atomic_write_json(cfg.out, out)
+    width = max(24, *map(len, domains))
     for d, entry in out["domains"].items():
         lo, hi = entry["ci95"]
         print(
-            f"  {d:<24} success {entry['success_rate']:6.1%} [{lo:.1%}, {hi:.1%}]  "
+            f"  {d:<{width}} success {entry['success_rate']:6.1%} [{lo:.1%}, {hi:.1%}]  "
             f"final distance {entry['final_distance_mean']:.3f} m  steps {entry['steps_mean']:.1f}"
         )
     print(f"wrote {cfg.out}")
