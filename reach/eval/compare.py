@@ -13,11 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import tyro
 
 from reach.eval.report import read_eval
-from reach.eval.stats import paired_difference
+from reach.eval.stats import paired_records
 from reach.io import atomic_write_json
 
 
@@ -58,16 +57,8 @@ def compare(a: dict[str, Any], b: dict[str, Any], domains: list[str] | None = No
         out[d] = {
             "a": a["domains"][d]["success_rate"],
             "b": b["domains"][d]["success_rate"],
-            **{
-                key: paired_difference(
-                    np.array([r[key] for r in ra], dtype=float),
-                    np.array([r[key] for r in rb], dtype=float),
-                    int(a["seed"]),
-                )
-                for key in ("success", "final_distance")
-            },
+            **paired_records(ra, rb, int(a["seed"])),
         }
-        out[d]["success_rate"] = out[d].pop("success")
     return out
 
 

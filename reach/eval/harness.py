@@ -22,7 +22,7 @@ import tyro
 from tqdm import tqdm
 
 from reach.checkpoint import load_checkpoint
-from reach.eval.stats import paired_difference, wilson_interval
+from reach.eval.stats import paired_records, wilson_interval
 from reach.io import atomic_write_json
 from reach.train import env_kwargs_from
 
@@ -189,18 +189,7 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         "episodes": cfg.episodes,
         "domains": {d: summarize(r) for d, r in per_domain.items()},
         "paired": {
-            f"{a} - {b}": {
-                "success_rate": paired_difference(
-                    np.array([r["success"] for r in per_domain[a]]),
-                    np.array([r["success"] for r in per_domain[b]]),
-                    cfg.seed,
-                ),
-                "final_distance": paired_difference(
-                    np.array([r["final_distance"] for r in per_domain[a]]),
-                    np.array([r["final_distance"] for r in per_domain[b]]),
-                    cfg.seed,
-                ),
-            }
+            f"{a} - {b}": paired_records(per_domain[a], per_domain[b], cfg.seed)
             for a, b in combinations(domains, 2)
         },
     }

@@ -36,3 +36,14 @@ def paired_difference(
         random_state=np.random.default_rng(seed),
     )
     return {"mean": mean, "ci95": [float(res.confidence_interval.low), float(res.confidence_interval.high)]}
+
+
+def paired_records(a: list[dict], b: list[dict], seed: int) -> dict[str, dict[str, float | list]]:
+    """Success and final distance of two lists of per-episode records (the same episodes, in
+    order), A minus B, each with :func:`paired_difference`'s interval."""
+    return {
+        key: paired_difference(
+            np.array([r[field] for r in a], dtype=float), np.array([r[field] for r in b], dtype=float), seed
+        )
+        for key, field in (("success_rate", "success"), ("final_distance", "final_distance"))
+    }
