@@ -539,25 +539,34 @@ def check_agent_hyperparameters(saved: dict[str, Any], current: dict[str, Any], 
         )
 
 
+def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
+    """The checkpoint ``cfg.out`` resumes from (``None``: killed before its first one, so it
+    starts again with the configuration it had), refused unless it was trained with
+    ``cfg``'s settings. Reads only: nothing is written."""
+    run = RunDir(cfg.out)
+    if run.latest.exists():
+        source, state = run.latest, load_checkpoint(run.latest)
+        saved = state["config"]
+    elif run.config.exists():
+        # Killed before its first checkpoint (during the supervised start, say): nothing
+        # to continue from, so the run starts again, with the configuration it had.
+        source, state = run.config, None
+        saved = json.loads(run.config.read_text(encoding="utf-8"))
+    else:
+        raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
+    current = cfg.to_json()
+    check_compatible(saved, current, AGENT_KEYS, source)
+    check_agent_hyperparameters(saved, current, source)
+    return state
+
+
 def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
     """Create or reopen the run directory; refuse to overwrite a run without --resume."""
     run = RunDir(cfg.out)
     if cfg.out.exists() and not cfg.out.is_dir():
         raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
     if cfg.resume:
-        if run.latest.exists():
-            source, state = run.latest, load_checkpoint(run.latest)
-            saved = state["config"]
-        elif run.config.exists():
-            # Killed before its first checkpoint (during the supervised start, say): nothing
-            # to continue from, so the run starts again, with the configuration it had.
-            source, state = run.config, None
-            saved = json.loads(run.config.read_text(encoding="utf-8"))
-        else:
-            raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
-        current = cfg.to_json()
-        check_compatible(saved, current, AGENT_KEYS, source)
-        check_agent_hyperparameters(saved, current, source)
+        state = resume_state(cfg)
         if state is None:
             print(f"reach train: {cfg.out} has no checkpoint yet; starting it again from step 0")
             run.truncate_metrics(-1)

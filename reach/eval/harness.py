@@ -162,7 +162,7 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     if len(set(domains)) != len(domains):
         raise ValueError(f"domains: each domain once, got {', '.join(domains)}")
     checkpoint = cfg.checkpoint or cfg.run / "checkpoints" / "latest.pt"
-    config, _ = load_run(cfg.run, checkpoint)
+    config, state = load_run(cfg.run, checkpoint)
     seeds = episode_seeds(cfg.seed, cfg.episodes)
     units = [(d, seeds[i : i + CHUNK]) for d in domains for i in range(0, len(seeds), CHUNK)]
     args = [(str(cfg.run), str(checkpoint), config, d, s) for d, s in units]
@@ -185,6 +185,7 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     out = {
         "run": str(cfg.run),
         "checkpoint": str(checkpoint),
+        "checkpoint_step": int(state["step"]),
         "seed": cfg.seed,
         "episodes": cfg.episodes,
         "domains": {d: summarize(r) for d, r in per_domain.items()},

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from reach.checkpoint import load_checkpoint
 from reach.cli import main
 from reach.eval.harness import EvalConfig, episode_seeds, evaluate_run
 from reach.eval.stats import paired_difference, wilson_interval
@@ -24,6 +25,8 @@ def test_eval_json_follows_the_design_schema(run_dir: Path, tmp_path: Path) -> N
     assert {"run", "checkpoint", "seed", "episodes", "domains"} <= set(data)
     assert isinstance(data["run"], str) and isinstance(data["checkpoint"], str)
     assert data["seed"] == 0 and data["episodes"] == 3
+    # the step of the checkpoint it scored (an addition to DESIGN.md's keys)
+    assert data["checkpoint_step"] == load_checkpoint(Path(data["checkpoint"]))["step"]
     for entry in data["domains"].values():
         assert {"success_rate", "ci95", "final_distance_mean", "steps_mean", "per_episode"} <= set(entry)
         lo, hi = entry["ci95"]

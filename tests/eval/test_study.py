@@ -4,6 +4,7 @@ when started again."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -50,6 +51,8 @@ def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path, agent: str) -
         ({"train_eval_episodes": 0}, "positive"),
         ({"agent": "ppo"}, "unknown agent"),
         ({"agent": "ddpg", "ddpg": DDPGConfig(learning_rate=-1.0)}, "learning_rate"),
+        ({"randomized_domain": "nowhere"}, "unknown domain 'nowhere'"),
+        ({"image_size": 0}, "image_size"),
     ],
 )
 def test_bad_study_settings_are_refused_before_anything_is_written(
@@ -58,3 +61,41 @@ def test_bad_study_settings_are_refused_before_anything_is_written(
     with pytest.raises(ValueError, match=message):
         run_study(StudyConfig(out=tmp_path / "study", progress=False, **change))
     assert not (tmp_path / "study").exists()
+
+
+def test_study_reuses_only_what_matches_its_settings(tmp_path: Path) -> None:
+    """A finished study run again with more evaluation episodes is evaluated again without
+    retraining; with other agent settings it is refused before anything is written; the
+    randomized arm trains on the domain and at the image size given."""
+    small = {"learning_starts": 20, "buffer_size": 200, "batch_size": 8}
+    cfg = StudyConfig(
+        out=tmp_path / "study",
+        steps=40,
+        episodes=2,
+        train_eval_episodes=1,
+        workers=1,
+        progress=False,
+        image_size=32,
+        randomized_domain="randomized-wide",
+        dqn=DQNConfig(**small),
+    )
+    evals = run_study(cfg)
+    config = json.loads((cfg.out / "dqn-randomized-s0" / "config.json").read_text())
+    assert (config["domain"], config["image_size"]) == ("randomized-wide", 32)
+    data = json.loads(evals[1].read_text())
+    assert list(data["domains"])[:2] == ["randomized-wide", "randomized"]
+    assert data["checkpoint_step"] == 40
+    ckpt = cfg.out / "dqn-synthetic-s0" / "checkpoints" / "latest.pt"
+    trained = ckpt.stat().st_mtime_ns
+
+    run_study(replace(cfg, episodes=3))  # the evaluations again, not the training
+    assert json.loads(evals[0].read_text())["episodes"] == 3
+    assert ckpt.stat().st_mtime_ns == trained
+
+    stamp = evals[0].stat().st_mtime_ns
+    with pytest.raises(ValueError, match="batch-size was 8, now 16"):
+        run_study(replace(cfg, dqn=DQNConfig(**{**small, "batch_size": 16})))
+    assert evals[0].stat().st_mtime_ns == stamp
+    with pytest.raises(ValueError, match="image_size: checkpoint 32, now 64"):
+        run_study(replace(cfg, image_size=64))
+    assert ckpt.stat().st_mtime_ns == trained
