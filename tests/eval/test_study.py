@@ -4,6 +4,7 @@ when started again."""
 from __future__ import annotations
 
 import json
+import shutil
 from dataclasses import replace
 from pathlib import Path
 
@@ -99,3 +100,8 @@ def test_study_reuses_only_what_matches_its_settings(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="image_size: checkpoint 32, now 64"):
         run_study(replace(cfg, image_size=64))
     assert ckpt.stat().st_mtime_ns == trained
+
+    # killed before its first checkpoint: config.json and no checkpoints; started again
+    shutil.rmtree(ckpt.parent)
+    run_study(replace(cfg, episodes=3))
+    assert ckpt.is_file() and json.loads(evals[0].read_text())["checkpoint_step"] == 40
