@@ -339,7 +339,7 @@ def train_config(spec: SweepSpec, trial: Trial, run: Path, resume: bool = False)
 
 
 def _comparable(config: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in config.items() if k not in ("out", "resume", "progress")}
+    return {k: v for k, v in config.items() if k not in ("out", "resume", "progress", "pretrain_workers")}
 
 
 def check_trial_folder(spec: SweepSpec, trial: Trial, run: Path) -> None:

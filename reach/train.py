@@ -38,11 +38,12 @@ from tqdm import tqdm
 
 from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import AUX_NEEDS_IMAGES, DQN, DQNConfig, aux_dim, localization_errors
-from reach.agents.encoders import pick_device, set_threads
+from reach.agents.encoders import pick_device, set_threads, usable_cores
 from reach.agents.replay import ReplayBuffer
 from reach.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
 from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
 from reach.sim import get_task, make_env
+from reach.sim.replay import play_episodes, render_in_workers
 from reach.sim.task import ARM_REWARD_TERMS, ArmTaskConfig
 from reach.sim.vector import get_env_states, make_vector_env, set_env_states
 from reach.vision.domains import check_domain
@@ -99,6 +100,10 @@ class TrainConfig:
     joint limit); default: the task's preset (0)."""
     num_envs: int = 1
     """Parallel envs; more than one runs them in worker processes so rendering overlaps learning."""
+    pretrain_workers: int = 0
+    """Processes rendering the rooms of the supervised start (``--dqn.pretrain-episodes``);
+    0: one per usable core (one in a sweep trial of one CPU). The frames are the same for
+    any number."""
     eval_every: int = 10_000
     """Env steps between greedy evaluations on held-out seeds."""
     eval_episodes: int = 20
@@ -136,8 +141,8 @@ class TrainConfig:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
         if not self.time_limit >= 0:
             raise ValueError(f"time_limit: seconds, 0 or more, got {self.time_limit}")
-        if self.keep_checkpoints < 0 or self.sample_frames < 0:
-            raise ValueError("keep_checkpoints and sample_frames must be >= 0")
+        if self.keep_checkpoints < 0 or self.sample_frames < 0 or self.pretrain_workers < 0:
+            raise ValueError("keep_checkpoints, sample_frames and pretrain_workers must be >= 0")
         arm = isinstance(get_task(self.task).config, ArmTaskConfig)
         for name in ARM_REWARD_TERMS:
             if getattr(self, name) is not None and not arm:
@@ -155,6 +160,10 @@ class TrainConfig:
     def agent_config(self) -> DQNConfig | DDPGConfig:
         """The chosen agent's hyperparameters."""
         return self.dqn if self.agent == "dqn" else self.ddpg
+
+    def render_workers(self) -> int:
+        """Processes for the supervised start's rendering (``pretrain_workers``, 0: auto)."""
+        return self.pretrain_workers or usable_cores()
 
     @property
     def action_mode(self) -> str:
@@ -377,31 +386,38 @@ step``)."""
 
 
 def pretrain_data(
-    task: str, env_kwargs: dict[str, Any], episodes: int, frames: int, seed: int, links: bool, progress: bool
+    task: str,
+    env_kwargs: dict[str, Any],
+    episodes: int,
+    frames: int,
+    seed: int,
+    links: bool,
+    progress: bool,
+    workers: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Frames and auxiliary labels of ``episodes`` episodes of uniform random actions, each
     at most ``frames`` frames long, from seeds drawn with ``seed``: ``(images, labels,
-    episode index per frame)``."""
-    env = make_env(task, **env_kwargs)
+    episode index per frame)``. The episodes are played without images first, then rendered
+    in ``workers`` processes; the frames are the same for any number of them."""
     rng = np.random.default_rng([seed, 0x5052])
     seeds = rng.integers(PRETRAIN_SEED_LOW, 2**32, size=episodes)
-    shape = env.observation_space.shape
-    images = np.empty((episodes * frames, *shape), dtype=np.uint8)
-    labels, owner, n = [], [], 0
-    try:
-        for ep in tqdm(range(episodes), desc="pretrain: render", unit="ep", disable=not progress):
-            obs, info = env.reset(seed=int(seeds[ep]))
-            for _ in range(frames):
-                images[n] = obs
-                labels.append(aux_labels({k: np.asarray(v)[None] for k, v in info.items()}, links)[0])
-                owner.append(ep)
-                n += 1
-                obs, _, terminated, truncated, info = env.step(int(rng.integers(env.action_space.n)))
-                if terminated or truncated:
-                    break
-    finally:
-        env.close()
-    return images[:n], np.array(labels, dtype=np.float32), np.array(owner)
+    plan, infos = play_episodes(task, env_kwargs, seeds, frames, lambda n: int(rng.integers(n)))
+    labels = [
+        aux_labels({k: np.asarray(v)[None] for k, v in info.items()}, links)[0] for ep in infos for info in ep
+    ]
+    owner = np.repeat(np.arange(episodes), [len(a) for _, a in plan])
+    size = int(env_kwargs.get("image_size", 64))
+    images = np.empty((len(owner), size, size, 3), dtype=np.uint8)
+    workers = workers if episodes >= PRETRAIN_PROCESSES_FROM else 1
+    with tqdm(total=episodes, desc="pretrain: render", unit="ep", disable=not progress) as bar:
+        chunk = max(1, min(25, episodes // (4 * workers)))  # a few chunks per worker at least
+        render_in_workers(task, env_kwargs, plan, workers, images, bar.update, chunk)
+    return images, np.array(labels, dtype=np.float32), owner
+
+
+PRETRAIN_PROCESSES_FROM = 200
+"""Fewer supervised-start episodes than this render in the training process: starting
+worker processes (each imports MuJoCo and opens its own GL context) would cost more."""
 
 
 def pretrain(cfg: TrainConfig, agent: DQN, env_kwargs: dict[str, Any], run: RunDir) -> dict[str, float]:
@@ -417,6 +433,7 @@ def pretrain(cfg: TrainConfig, agent: DQN, env_kwargs: dict[str, Any], run: RunD
         cfg.seed,
         dcfg.aux_links,
         cfg.progress,
+        cfg.render_workers(),
     )
     held = owner >= dcfg.pretrain_episodes - dcfg.pretrain_episodes // 10
     scored = bool(held.any() and (~held).any())  # under 10 episodes: all fitted, none scored

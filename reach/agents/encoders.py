@@ -29,17 +29,20 @@ def pick_device(requested: str = "auto") -> torch.device:
     return torch.device(requested)
 
 
-def set_threads(num_envs_workers: int = 0) -> int:
-    """Use the cores left after env workers (at least 1) for torch's intra-op threads.
-
-    The cores are those this process may run on, capped by ``OMP_NUM_THREADS`` when set
-    (Ray sets it to a task's CPUs; ``reach sweep`` trials set it too).
-    """
+def usable_cores() -> int:
+    """The cores this process may run on, capped by ``OMP_NUM_THREADS`` when set (Ray sets
+    it to a task's CPUs; ``reach sweep`` trials set it too)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     limit = os.environ.get("OMP_NUM_THREADS", "")
     if limit.isdigit() and int(limit) > 0:
         cores = min(cores, int(limit))
-    threads = max(1, cores - num_envs_workers)
+    return cores
+
+
+def set_threads(num_envs_workers: int = 0) -> int:
+    """Use the cores left after env workers (at least 1) for torch's intra-op threads
+    (:func:`usable_cores`)."""
+    threads = max(1, usable_cores() - num_envs_workers)
     torch.set_num_threads(threads)
     return threads
 

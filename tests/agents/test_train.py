@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import torch
 
+import reach.train as train_module
 from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import DQN, DQNConfig, aux_dim
 from reach.checkpoint import CheckpointError, load_checkpoint
@@ -517,3 +518,38 @@ def test_pretraining_without_the_auxiliary_loss_is_refused_before_the_run_exists
     with pytest.raises(ValueError, match=r"dqn\.pretrain_episodes"):
         train(cfg)
     assert not cfg.out.exists(), "nothing is created for a refused configuration"
+
+
+def _pretrain_data_stepping_one_env(task, env_kwargs, episodes, frames, seed, links):
+    """The supervised start's frames as one pixel env renders them, stepping the random
+    actions as it goes (how pretrain_data made them before it rendered in workers)."""
+    env = make_env(task, **env_kwargs)
+    rng = np.random.default_rng([seed, 0x5052])
+    seeds = rng.integers(train_module.PRETRAIN_SEED_LOW, 2**32, size=episodes)
+    images, labels, owner = [], [], []
+    for ep in range(episodes):
+        obs, info = env.reset(seed=int(seeds[ep]))
+        for _ in range(frames):
+            images.append(obs)
+            labels.append(aux_labels({k: np.asarray(v)[None] for k, v in info.items()}, links)[0])
+            owner.append(ep)
+            obs, _, terminated, truncated, info = env.step(int(rng.integers(env.action_space.n)))
+            if terminated or truncated:
+                break
+    env.close()
+    return np.stack(images), np.array(labels, dtype=np.float32), np.array(owner)
+
+
+def test_pretraining_frames_are_those_one_env_renders_for_any_number_of_workers(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # long episodes against a short step limit, so some end early and the random actions
+    # of the next ones must still follow on; a randomized domain, so appearance matters
+    kwargs = {"obs_mode": "pixels", "domain": "randomized", "image_size": 32, "max_steps": 3}
+    want = _pretrain_data_stepping_one_env("reach-3dof", kwargs, 6, 5, 7, True)
+    assert len(want[2]) == 6 * 3, "every episode was cut by the step limit"
+    monkeypatch.setattr(train_module, "PRETRAIN_PROCESSES_FROM", 1)  # spawn even for 6 episodes
+    for workers in (1, 2):
+        got = train_module.pretrain_data("reach-3dof", kwargs, 6, 5, 7, True, False, workers)
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_array_equal(a, b)
