@@ -51,16 +51,7 @@ def play_episodes(
     return episodes, infos
 
 
-_ENVS: dict[str, Any] = {}
-
-
-def render_episodes(task: str, env_kwargs: dict[str, Any], episodes: Sequence[Episode]) -> np.ndarray:
-    """The frames of ``episodes`` (one per action: the reset's, then one after each action
-    but the last), stacked. Keeps one env per process for later calls."""
-    key = repr((task, sorted(env_kwargs.items())))
-    if key not in _ENVS:
-        _ENVS[key] = make_env(task, **env_kwargs)
-    env = _ENVS[key]
+def _render(env: Any, episodes: Sequence[Episode]) -> np.ndarray:
     images = np.empty((sum(len(a) for _, a in episodes), *env.observation_space.shape), dtype=np.uint8)
     n = 0
     for seed, actions in episodes:
@@ -71,6 +62,18 @@ def render_episodes(task: str, env_kwargs: dict[str, Any], episodes: Sequence[Ep
             if i + 1 < len(actions):
                 obs = env.step(action)[0]
     return images
+
+
+_ENVS: dict[str, Any] = {}
+
+
+def render_episodes(task: str, env_kwargs: dict[str, Any], episodes: Sequence[Episode]) -> np.ndarray:
+    """The frames of ``episodes`` (one per action: the reset's, then one after each action
+    but the last), stacked. A worker process's task: it keeps its env for the next call."""
+    key = repr((task, sorted(env_kwargs.items())))
+    if key not in _ENVS:
+        _ENVS[key] = make_env(task, **env_kwargs)
+    return _render(_ENVS[key], episodes)
 
 
 def render_in_workers(
@@ -94,8 +97,12 @@ def render_in_workers(
         done(count)
 
     if workers <= 1:
-        for part in chunks:
-            put(render_episodes(task, env_kwargs, part), len(part))
+        env = make_env(task, **env_kwargs)
+        try:
+            for part in chunks:
+                put(_render(env, part), len(part))
+        finally:
+            env.close()
         return
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
         futures = [pool.submit(render_episodes, task, env_kwargs, part) for part in chunks]
