@@ -21,7 +21,7 @@ from typing import Literal
 
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
-from reach.checkpoint import load_checkpoint
+from reach.checkpoint import CheckpointError, load_checkpoint
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
 from reach.eval.report import ReportConfig, read_eval, worst_episodes, write_report
@@ -116,7 +116,10 @@ def run_study(cfg: StudyConfig) -> list[Path]:
             train_cfg.validate()
             # a run this folder already holds must have been trained with these settings:
             # refused by name here, before anything is written, not reused as it is
-            state = resume_state(train_cfg) if train_cfg.resume else None
+            try:
+                state = resume_state(train_cfg) if train_cfg.resume else None
+            except CheckpointError as exc:
+                raise CheckpointError(f"{exc}; use another --out, or remove {run}") from exc
             plan.append((train_cfg, eval_domains, state is not None and int(state["step"]) >= cfg.steps))
     cfg.out.mkdir(parents=True, exist_ok=True)
     evals = []
