@@ -402,7 +402,8 @@ def run_trial(spec_json: dict[str, Any], trial_json: dict[str, Any], out: str) -
         ):
             print(f"== attempt {attempt} on {info['host']} (pid {info['pid']})", flush=True)
             if not eval_path.is_file() and not trained_to(run, spec.steps):
-                resume = (run / "checkpoints" / "latest.pt").is_file()
+                # a run killed before its first checkpoint has its config.json only
+                resume = (run / "checkpoints" / "latest.pt").is_file() or (run / "config.json").is_file()
                 train(train_config(spec, trial, run, resume=resume))
             if not eval_path.is_file():
                 evaluate_run(

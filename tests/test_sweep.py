@@ -139,6 +139,21 @@ def test_a_trial_stopped_by_its_time_limit_is_evaluated_and_finished(tmp_path: P
     assert (run / "eval.json").read_bytes() == evaluated
 
 
+def test_a_trial_killed_before_its_first_checkpoint_starts_again(tmp_path: Path) -> None:
+    path = _sweep_file(tmp_path)
+    path.write_text(path.read_text().replace("[train]\n", "[train]\ntime_limit = 1e-9\n"))
+    spec = load_sweep(path)
+    trial = asdict(trials(spec)[0])
+    run_trial(spec.to_json(), trial, str(tmp_path / "out"))
+    run = tmp_path / "out" / trials(spec)[0].name
+    evaluated = json.loads((run / "eval.json").read_text())
+    shutil.rmtree(run / "checkpoints")  # as if killed during its first steps: config.json only
+    (run / "eval.json").unlink()
+    run_trial(spec.to_json(), trial, str(tmp_path / "out"))
+    assert json.loads((run / "trial.json").read_text())["state"] == "done"
+    assert json.loads((run / "eval.json").read_text())["domains"] == evaluated["domains"]
+
+
 def test_cli_refuses_a_bad_sweep_file_without_starting_ray(tmp_path: Path) -> None:
     path = _sweep_file(tmp_path)
     path.write_text(path.read_text().replace('agents = ["dqn"]', 'agents = ["ppo"]'))
