@@ -176,7 +176,9 @@ def _seed_table(evals: list[tuple[Path, dict]]) -> list[str]:
 
 def _row_label(data: dict[str, Any]) -> str:
     config = _run_config(Path(data["run"])) or {}
-    return f"{config.get('agent', '?')} on {config.get('domain', '?')} (seed {config.get('seed', '?')})"
+    # eval JSONs written since 2026-12-17 name the step of the checkpoint they scored
+    step = f", step {data['checkpoint_step']:,}" if "checkpoint_step" in data else ""
+    return f"{config.get('agent', '?')} on {config.get('domain', '?')} (seed {config.get('seed', '?')}{step})"
 
 
 def _png(fig: Any) -> bytes:

@@ -25,8 +25,9 @@ def test_report_has_every_section_and_figure(run_dir: Path, tmp_path: Path) -> N
         "## Worst episodes",
     ):
         assert section in md
-    assert "| dqn on sim (seed 0) |" in md
-    assert "dqn on sim (seed 0), `sim - synthetic`: success difference" in md  # code: a~b - c~d strikes
+    assert "| dqn on sim (seed 0, step 120) |" in md  # the step of the checkpoint evaluated
+    # in code spans: a~b - c~d would strike through
+    assert "dqn on sim (seed 0, step 120), `sim - synthetic`: success difference" in md
     for fig in ("transfer_matrix.png", "learning_curves.png", "final_distance.png", "frames.png"):
         assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     page = (out / "report.html").read_text()
