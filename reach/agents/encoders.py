@@ -105,8 +105,17 @@ class ConvEncoder(nn.Module):
 def standardize(x: torch.Tensor, floor: float = 0.02) -> torch.Tensor:
     """Each image's channels ``(B, C, H, W)`` less their mean over the pixels, over their
     standard deviation (at least ``floor``, so a flat channel is not blown up into noise)."""
-    std, mean = torch.std_mean(x, dim=(2, 3), keepdim=True)
-    return (x - mean) / std.clamp_min(floor)
+    # Two passes (the mean, then the squared deviations), each summed over the pixels by one
+    # matrix product on the channels-last layout the images arrive in: about 2x faster than
+    # torch.std_mean over (2, 3) on 32 images of 128x128 (BENCHMARKS.md, issue 5), which had
+    # made --dqn.input-norm training markedly slower. Sums in float32: within 3e-5 of float64.
+    b, c, h, w = x.shape
+    n = h * w
+    f = x.permute(0, 2, 3, 1).reshape(b, n, c)
+    mean = torch.bmm(torch.full((b, 1, n), 1.0 / n, dtype=x.dtype, device=x.device), f)
+    d = f - mean
+    var = torch.bmm(torch.full((b, 1, n), 1.0 / (n - 1), dtype=x.dtype, device=x.device), d * d)
+    return d.div_(var.sqrt_().clamp_min_(floor)).view(b, h, w, c).permute(0, 3, 1, 2)
 
 
 class SpatialSoftmax(nn.Module):

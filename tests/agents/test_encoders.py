@@ -74,7 +74,8 @@ def test_standardize_takes_out_each_channels_level_and_spread() -> None:
     scale = torch.tensor([0.3, 0.6, 0.9]).view(1, 3, 1, 1)  # dimmer, tinted, lifted
     assert torch.allclose(standardize(x * scale + 0.05), y, atol=1e-4)
     flat = torch.full((1, 3, 8, 8), 0.4)
-    assert torch.equal(standardize(flat), torch.zeros(1, 3, 8, 8)), "a flat channel stays flat"
+    out = standardize(flat)  # flat and about zero (the mean's rounding), not blown up into noise
+    assert torch.equal(out, out.flatten()[0].expand_as(out)) and out.abs().max() < 1e-4
 
 
 @pytest.mark.parametrize("encoder", ["keypoints", "conv"])
