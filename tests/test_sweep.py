@@ -123,33 +123,34 @@ def test_optional_train_options_reach_each_trial(tmp_path: Path) -> None:
     assert (cfg.step_cost, cfg.idle_penalty, cfg.reward) == (0.1, None, "progress")
 
 
-def test_a_trial_stopped_by_its_time_limit_is_evaluated_and_finished(tmp_path: Path) -> None:
+def _one_step_trial(tmp_path: Path) -> tuple[dict, dict, Path]:
+    """A sweep file whose trials stop on their time limit after one step; its first trial
+    run once: ``(spec JSON, trial, run folder)``."""
     path = _sweep_file(tmp_path)
     path.write_text(path.read_text().replace("[train]\n", "[train]\ntime_limit = 1e-9\n"))
     spec = load_sweep(path)
     trial = asdict(trials(spec)[0])
     run_trial(spec.to_json(), trial, str(tmp_path / "out"))
-    run = tmp_path / "out" / trials(spec)[0].name
+    return spec.to_json(), trial, tmp_path / "out" / trials(spec)[0].name
+
+
+def test_a_trial_stopped_by_its_time_limit_is_evaluated_and_finished(tmp_path: Path) -> None:
+    spec_json, trial, run = _one_step_trial(tmp_path)
     assert [p.name for p in (run / "checkpoints").glob("step_*.pt")] == ["step_1.pt"]
     assert json.loads((run / "trial.json").read_text())["state"] == "done"
     evaluated = (run / "eval.json").read_bytes()
-    run_trial(spec.to_json(), trial, str(tmp_path / "out"))  # a second call trains nothing more
+    run_trial(spec_json, trial, str(tmp_path / "out"))  # a second call trains nothing more
     assert [p.name for p in (run / "checkpoints").glob("step_*.pt")] == ["step_1.pt"]
     assert _metrics(run)[-1]["step"] == 1
     assert (run / "eval.json").read_bytes() == evaluated
 
 
 def test_a_trial_killed_before_its_first_checkpoint_starts_again(tmp_path: Path) -> None:
-    path = _sweep_file(tmp_path)
-    path.write_text(path.read_text().replace("[train]\n", "[train]\ntime_limit = 1e-9\n"))
-    spec = load_sweep(path)
-    trial = asdict(trials(spec)[0])
-    run_trial(spec.to_json(), trial, str(tmp_path / "out"))
-    run = tmp_path / "out" / trials(spec)[0].name
+    spec_json, trial, run = _one_step_trial(tmp_path)
     evaluated = json.loads((run / "eval.json").read_text())
     shutil.rmtree(run / "checkpoints")  # as if killed during its first steps: config.json only
     (run / "eval.json").unlink()
-    run_trial(spec.to_json(), trial, str(tmp_path / "out"))
+    run_trial(spec_json, trial, str(tmp_path / "out"))
     assert json.loads((run / "trial.json").read_text())["state"] == "done"
     assert json.loads((run / "eval.json").read_text())["domains"] == evaluated["domains"]
 
