@@ -69,7 +69,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from reach.io import atomic_write_json
-from reach.train import AGENT_CONFIGS, TrainConfig, train, trained_to
+from reach.train import AGENT_CONFIGS, RunDir, TrainConfig, train, trained_to
 
 DEFAULT_RETRIES = 2
 """Retries of a crashed trial (Ray's ``max_retries``) unless the sweep file says otherwise."""
@@ -402,8 +402,7 @@ def run_trial(spec_json: dict[str, Any], trial_json: dict[str, Any], out: str) -
         ):
             print(f"== attempt {attempt} on {info['host']} (pid {info['pid']})", flush=True)
             if not eval_path.is_file() and not trained_to(run, spec.steps):
-                # a run killed before its first checkpoint has its config.json only
-                resume = (run / "checkpoints" / "latest.pt").is_file() or (run / "config.json").is_file()
+                resume = RunDir(run).resumable  # a checkpoint, or a run killed before its first
                 train(train_config(spec, trial, run, resume=resume))
             if not eval_path.is_file():
                 evaluate_run(

@@ -271,6 +271,12 @@ class RunDir:
         """The newest checkpoint."""
         return self.checkpoints / "latest.pt"
 
+    @property
+    def resumable(self) -> bool:
+        """Whether ``--resume`` has something to continue: a checkpoint, or the config.json
+        of a run killed before its first one (:func:`resume_state`)."""
+        return self.latest.exists() or self.config.exists()
+
     def periodic(self) -> list[Path]:
         """The periodic checkpoints ``step_N.pt``, oldest step first."""
         return sorted(self.checkpoints.glob("step_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
@@ -406,12 +412,11 @@ def pretrain_data(
         aux_labels({k: np.asarray(v)[None] for k, v in info.items()}, links)[0] for ep in infos for info in ep
     ]
     owner = np.repeat(np.arange(episodes), [len(a) for _, a in plan])
-    size = int(env_kwargs.get("image_size", 64))
+    size = int(env_kwargs["image_size"])
     images = np.empty((len(owner), size, size, 3), dtype=np.uint8)
     workers = workers if episodes >= PRETRAIN_PROCESSES_FROM else 1
     with tqdm(total=episodes, desc="pretrain: render", unit="ep", disable=not progress) as bar:
-        chunk = max(1, min(25, episodes // (4 * workers)))  # a few chunks per worker at least
-        render_in_workers(task, env_kwargs, plan, workers, images, bar.update, chunk)
+        render_in_workers(task, env_kwargs, plan, workers, images, bar.update)
     return images, np.array(labels, dtype=np.float32), owner
 
 

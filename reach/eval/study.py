@@ -104,8 +104,7 @@ def run_study(cfg: StudyConfig) -> list[Path]:
                 seed=seed,
                 image_size=cfg.image_size,
                 reward="progress",
-                # a run killed before its first checkpoint has its config.json only
-                resume=(run / "checkpoints" / "latest.pt").is_file() or (run / "config.json").is_file(),
+                resume=RunDir(run).resumable,  # a checkpoint, or a run killed before its first
                 eval_every=max(1, cfg.steps // 5),
                 eval_episodes=cfg.train_eval_episodes,
                 checkpoint_every=max(1, cfg.steps // 10),

@@ -83,10 +83,11 @@ def render_in_workers(
     workers: int,
     out: np.ndarray,
     done: Callable[[int], None] = lambda n: None,
-    chunk: int = 25,
 ) -> None:
     """Render ``episodes`` into ``out`` (frames in episode order), in ``workers`` spawned
-    processes when more than one, calling ``done(episodes)`` as chunks finish."""
+    processes when more than one, calling ``done(episodes)`` as chunks finish (of at most
+    25 episodes, and a few per worker at least)."""
+    chunk = max(1, min(25, len(episodes) // (4 * workers)))
     chunks = [list(episodes[i : i + chunk]) for i in range(0, len(episodes), chunk)]
     n = 0
 
