@@ -600,6 +600,19 @@ def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
     return run, None
 
 
+def _resume_note(state: dict[str, Any] | None, exact: Any, step: int, cfg: TrainConfig) -> str:
+    """The start line's word on a resume: with its replay memory, or refilling it."""
+    if state is None:
+        return ""
+    if exact is not None:
+        return f"; resuming at step {step} with its replay memory"
+    hint = "" if cfg.exact_resume else " (--exact-resume keeps it)"
+    return (
+        f"; resuming at step {step} without its replay memory{hint}: "
+        f"it refills for {cfg.agent_config.learning_starts} steps before updates go on"
+    )
+
+
 def train(cfg: TrainConfig) -> dict[str, Any]:
     """Run the training loop; returns the last evaluation."""
     invoked = time.perf_counter()
@@ -638,7 +651,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     print(
         f"reach train: {cfg.agent} on {cfg.task}/{cfg.domain}, {cfg.steps} steps, {cfg.num_envs} env(s), "
         f"device {agent.device}, {threads} torch thread(s); replay {replay.capacity} frames = "
-        f"{replay.nbytes / 2**20:.1f} MiB" + (f"; resuming at step {step}" if state else "")
+        f"{replay.nbytes / 2**20:.1f} MiB" + _resume_note(state, exact, step, cfg)
     )
     if state is None and isinstance(agent, DQN) and agent.cfg.pretrain_episodes:
         pretrain(cfg, agent, kwargs, run)

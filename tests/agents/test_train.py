@@ -169,15 +169,21 @@ def test_resume_after_kill_continues_the_step_count(tmp_path: Path) -> None:
     assert max(steps) <= saved
 
 
-def test_resume_runs_to_the_end_without_duplicate_steps(tmp_path: Path) -> None:
+def test_resume_runs_to_the_end_without_duplicate_steps(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     cfg = _cfg(tmp_path, steps=160, checkpoint_every=80)
     train(cfg)
+    assert "resuming" not in capsys.readouterr().out
     metrics = cfg.out / "metrics.jsonl"
     # simulate a run killed after step 80: keep that checkpoint as latest, and stray lines past it
     ck = cfg.out / "checkpoints"
     (ck / "latest.pt").write_bytes((ck / "step_80.pt").read_bytes())
     before = [json.loads(line) for line in metrics.read_text().splitlines()]
     train(_cfg(tmp_path, steps=160, checkpoint_every=80, resume=True))
+    said = capsys.readouterr().out
+    refill = f"it refills for {cfg.dqn.learning_starts} steps before updates go on"
+    assert f"resuming at step 80 without its replay memory (--exact-resume keeps it): {refill}" in said
     after = [json.loads(line) for line in metrics.read_text().splitlines()]
     evals = [r["step"] for r in after if "eval/success_rate" in r]
     assert evals == [80, 160], "one evaluation per eval step, none duplicated"
@@ -327,7 +333,13 @@ def _tensors(state: object) -> list[torch.Tensor]:
     [("dqn", "randomized", 1, 0.0), ("ddpg", "sim", 2, 0.0), ("dqn", "sim", 2, 1.0)],
 )
 def test_exact_resume_matches_the_uninterrupted_run(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, agent: str, domain: str, num_envs: int, aux_weight: float
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture,
+    agent: str,
+    domain: str,
+    num_envs: int,
+    aux_weight: float,
 ) -> None:
     """Interrupted between checkpoints (mid-episode), resumed with --exact-resume: the same
     metrics, evaluations and final weights as a run that was never interrupted (with the
@@ -354,7 +366,9 @@ def test_exact_resume_matches_the_uninterrupted_run(
     monkeypatch.setattr(train_module.ReplayBuffer, "add", original)
     assert load_checkpoint(cut.out / "checkpoints" / "latest.pt")["step"] == 80
     assert (cut.out / "checkpoints" / "exact_80.npz").is_file()
+    capsys.readouterr()
     train(_cfg(tmp_path / "cut", exact_resume=True, resume=True, **kw))
+    assert "resuming at step 80 with its replay memory" in capsys.readouterr().out
     assert _metrics_without_timing(cut.out) == _metrics_without_timing(clean.out)
     a = load_checkpoint(clean.out / "checkpoints" / "latest.pt")["agent_state"]
     b = load_checkpoint(cut.out / "checkpoints" / "latest.pt")["agent_state"]
@@ -435,7 +449,9 @@ def test_resume_without_exact_state_falls_back_to_a_refill(
 ) -> None:
     train(_cfg(tmp_path, steps=80))
     train(_cfg(tmp_path, steps=80, resume=True, exact_resume=True))
-    assert "resuming with an empty replay memory" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    assert "resuming with an empty replay memory" in said
+    assert "resuming at step 80 without its replay memory: it refills" in said
 
 
 def test_a_run_saved_before_the_keypoint_encoder_still_loads(tmp_path: Path) -> None:
