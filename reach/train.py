@@ -600,7 +600,9 @@ def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
     return run, None
 
 
-def _resume_note(state: dict[str, Any] | None, exact: Any, step: int, cfg: TrainConfig) -> str:
+def _resume_note(
+    state: dict[str, Any] | None, exact: dict[str, Any] | None, step: int, cfg: TrainConfig
+) -> str:
     """The start line's word on a resume: with its replay memory, or refilling it."""
     if state is None:
         return ""
