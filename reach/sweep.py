@@ -346,7 +346,8 @@ def check_trial_folder(spec: SweepSpec, trial: Trial, run: Path) -> None:
     """Refuse a trial folder holding a run (or evaluation) with other settings."""
     config_path = run / "config.json"
     if config_path.is_file():
-        saved = _comparable(json.loads(config_path.read_text(encoding="utf-8")))
+        # a run saved before --frame-stack existed saw one frame
+        saved = _comparable({"frame_stack": 1, **json.loads(config_path.read_text(encoding="utf-8"))})
         wanted = _comparable(train_config(spec, trial, run).to_json())
         diffs = [
             f"{k}: {saved.get(k)!r} there, {wanted.get(k)!r} now" for k in wanted if saved.get(k) != wanted[k]

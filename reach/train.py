@@ -54,6 +54,7 @@ AGENT_KEYS = (
     "domain",
     "obs_mode",
     "image_size",
+    "frame_stack",
     "reward",
     *ARM_REWARD_TERMS,
     "seed",
@@ -91,6 +92,12 @@ class TrainConfig:
     """pixels or state observations."""
     image_size: int = 64
     """Observation size for pixels."""
+    frame_stack: int = 1
+    """Pixels: the agent sees its last N frames side by side on the channel axis (padded at
+    an episode's start with its first frame), as DrQ does with 3 for the torque-driven
+    dm_control reacher, whose velocities one image does not show. The replay memory still
+    keeps one frame per step and stacks at sample time. 1: one frame (the arm tasks are
+    position-controlled, so one frame shows their whole state)."""
     reward: Literal["dense", "progress", "sparse", "dmc"] | None = None
     """Reward kind (default: the task's preset; see reach.sim.task)."""
     step_cost: float | None = None
@@ -141,6 +148,18 @@ class TrainConfig:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
         if not self.time_limit >= 0:
             raise ValueError(f"time_limit: seconds, 0 or more, got {self.time_limit}")
+        if self.frame_stack < 1:
+            raise ValueError(f"frame_stack: must be at least 1, got {self.frame_stack}")
+        if self.frame_stack > 1:
+            if self.obs_mode != "pixels":
+                raise ValueError("frame_stack: stacks image frames; state observations have none")
+            if self.exact_resume:
+                raise ValueError(
+                    "frame_stack: --exact-resume does not keep the envs' frame stacks yet; "
+                    "use a plain --resume (the replay memory refills)"
+                )
+            if self.agent == "dqn" and self.dqn.pretrain_episodes:
+                raise ValueError("frame_stack: the supervised start (--dqn.pretrain-episodes) fits one frame")
         if self.keep_checkpoints < 0 or self.sample_frames < 0 or self.pretrain_workers < 0:
             raise ValueError("keep_checkpoints, sample_frames and pretrain_workers must be >= 0")
         arm = isinstance(get_task(self.task).config, ArmTaskConfig)
@@ -186,6 +205,8 @@ def env_kwargs_from(config: dict[str, Any], domain: str) -> dict[str, Any]:
     for name in ("reward", *ARM_REWARD_TERMS):
         if config.get(name) is not None:
             kwargs[name] = config[name]
+    if config.get("frame_stack", 1) > 1:  # runs saved before the option saw one frame
+        kwargs["frame_stack"] = config["frame_stack"]
     return kwargs
 
 
@@ -304,6 +325,18 @@ class RunDir:
             if record.get("step", -1) <= step:
                 kept.append(line)
         atomic_write_text(self.metrics, "".join(f"{line}\n" for line in kept))
+
+    def progress_history(self) -> tuple[list[bool], float | None]:
+        """The last 100 training episodes' success and the last greedy success rate logged
+        (None before any evaluation): what a resumed run's progress bar goes on from."""
+        successes: deque[bool] = deque(maxlen=100)
+        evaluated = None
+        for record in self.read_metrics():
+            if "train/success" in record:
+                successes.append(bool(record["train/success"]))
+            if "eval/success_rate" in record:
+                evaluated = float(record["eval/success_rate"])
+        return list(successes), evaluated
 
     def read_metrics(self) -> list[dict[str, Any]]:
         """Every metrics record."""
@@ -577,6 +610,7 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
     else:
         raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
     current = cfg.to_json()
+    saved = {"frame_stack": 1, **saved}  # runs saved before the option saw one frame
     check_compatible(saved, current, AGENT_KEYS, source)
     check_agent_hyperparameters(saved, current, source)
     return state
@@ -637,9 +671,11 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         run.truncate_metrics(step)
     acfg = cfg.agent_config
     space = envs.single_observation_space
+    stack = cfg.frame_stack if cfg.obs_mode == "pixels" else 1
+    frame_shape = (*space.shape[:-1], space.shape[-1] // stack) if stack > 1 else space.shape
     replay = ReplayBuffer(
         acfg.buffer_size,
-        space.shape,
+        frame_shape,
         space.dtype,
         envs.single_action_space.shape,
         envs.single_action_space.dtype,
@@ -647,7 +683,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         n_step=acfg.n_step,
         gamma=acfg.gamma,
         aux_dim=agent.aux_dim if isinstance(agent, DQN) else 0,
+        frame_stack=stack,
     )
+    # The replay keeps each step's newest frame and stacks again at sample time.
+    newest = (..., slice(-frame_shape[-1], None)) if stack > 1 else (...,)
     labelled = replay.aux_dim > 0
     links = labelled and isinstance(agent, DQN) and agent.cfg.aux_links
     print(
@@ -665,6 +704,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     autoreset = np.zeros(cfg.num_envs, dtype=np.bool_)
     ep_return = np.zeros(cfg.num_envs)
     recent_success: deque[bool] = deque(maxlen=100)
+    shown_eval = None  # the bar's last greedy success rate; None until one is known
+    if state is not None:  # the bar goes on from the episodes and evaluation logged so far
+        history, shown_eval = run.progress_history()
+        recent_success.extend(history)
     next_update = step + acfg.train_freq
     if exact is not None:  # continue mid-episode, with the replay memory as it was
         loop = exact["loop"]
@@ -677,6 +720,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         torch.set_rng_state(torch.from_numpy(exact["loop/torch_rng"]))
         autoreset = np.array(loop["autoreset"], dtype=np.bool_)
         ep_return = np.array(loop["ep_return"], dtype=np.float64)
+        recent_success.clear()
         recent_success.extend(loop["recent_success"])
         next_update = int(loop["next_update"])
     refill = state is not None and exact is None  # resumed without its replay memory
@@ -715,7 +759,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 next_obs, reward, terminated, truncated, info = envs.step(actions)
             valid = ~autoreset
             next_aux = aux_labels(info, links) if labelled else None
-            replay.add(obs, actions, reward, next_obs, terminated, truncated, valid, obs_aux, next_aux)
+            ends = terminated, truncated, valid
+            replay.add(obs[newest], actions, reward, next_obs[newest], *ends, obs_aux, next_aux)
             ep_return += np.where(valid, reward, 0.0)
             done = valid & (terminated | truncated)
             for e in np.flatnonzero(done):
@@ -735,7 +780,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 and (step // sample_every) != ((step + cfg.num_envs) // sample_every)
                 and obs.ndim == 4
             ):
-                ok, png = cv2.imencode(".png", cv2.cvtColor(obs[0], cv2.COLOR_RGB2BGR))
+                ok, png = cv2.imencode(".png", cv2.cvtColor(obs[0][..., -3:], cv2.COLOR_RGB2BGR))
                 if ok:
                     (run.samples / f"step_{step}.png").write_bytes(png.tobytes())
             autoreset = terminated | truncated
@@ -750,6 +795,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 agent.step = step
                 last = evaluate(agent, cfg.task, kwargs, cfg.eval_episodes, EVAL_SEED_BASE)
                 run.log({"step": step, **{f"eval/{k}": v for k, v in last.items()}, "train/steps_per_s": sps})
+                shown_eval = last.get("success_rate")
                 next_eval += cfg.eval_every
                 paused += time.perf_counter() - pause_start
             if step >= next_ckpt or final:
@@ -770,10 +816,9 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 next_ckpt += cfg.checkpoint_every
                 paused += time.perf_counter() - pause_start
             if cfg.progress and step % (50 * cfg.num_envs) == 0:
-                sr = float(np.mean(recent_success)) if recent_success else 0.0
-                bar.set_postfix(
-                    episodes=episodes, success_100=f"{sr:.0%}", eval=f"{last.get('success_rate', 0):.0%}"
-                )
+                recent = f"{np.mean(recent_success):.0%}" if recent_success else "-"
+                shown = "-" if shown_eval is None else f"{shown_eval:.0%}"
+                bar.set_postfix(episodes=episodes, success_100=recent, eval=shown)
     finally:
         bar.close()
         envs.close()

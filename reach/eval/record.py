@@ -70,8 +70,8 @@ def blueprint(readings: bool) -> rrb.Blueprint:
 def _log_step(
     rec: rr.RecordingStream, env: Any, obs: np.ndarray, info: dict[str, Any], extra: dict[str, Any]
 ) -> None:
-    if obs.ndim == 3:
-        rec.log("agent/input", rr.Image(obs).compress(jpeg_quality=JPEG_QUALITY))
+    if obs.ndim == 3:  # the newest frame of a stack
+        rec.log("agent/input", rr.Image(obs[..., -3:]).compress(jpeg_quality=JPEG_QUALITY))
     renderer = getattr(env.unwrapped, "_renderer", None)
     if isinstance(renderer, ReadingsRenderer):
         rec.log("world/camera", rr.Image(renderer.world_image()).compress(jpeg_quality=JPEG_QUALITY))

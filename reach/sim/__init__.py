@@ -25,5 +25,11 @@ def register_envs() -> None:
 
 
 def make_env(task: str, **kwargs: object) -> gymnasium.Env:
-    """Create the env of a registered task, e.g. ``make_env("reach-3dof", obs_mode="state")``."""
-    return gymnasium.make(get_task(task).gym_id, **kwargs)
+    """Create the env of a registered task, e.g. ``make_env("reach-3dof", obs_mode="state")``.
+
+    ``frame_stack=k`` (pixels only) stacks the last ``k`` frames on the channel axis
+    (:func:`reach.sim.stack.stack_frames`); every other argument goes to the env.
+    """
+    from reach.sim.stack import make_stacked
+
+    return make_stacked(get_task(task).gym_id, kwargs)

@@ -29,12 +29,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from reach.sim.registry import get_task
+from reach.sim.stack import make_stacked
 
 EnvFn = Callable[[], gym.Env]
 
 
 def _make(gym_id: str, kwargs: dict[str, Any]) -> gym.Env:
-    return gym.make(gym_id, **kwargs)
+    return make_stacked(gym_id, kwargs)
 
 
 def _group_info(infos: list[dict[str, Any]]) -> dict[str, Any]:

@@ -189,3 +189,37 @@ def test_labels_follow_their_frames_across_episode_ends_and_resume() -> None:
     assert unlabelled.sample(4, np.random.default_rng(0)).aux is None
     with pytest.raises(ValueError, match="no aux array"):
         copy.load_state_arrays(unlabelled.state_arrays())
+
+
+def test_stacks_sampled_from_single_frames_are_the_ones_the_env_showed() -> None:
+    """The loop stores each step's newest frame; the replay's stacks at sample time must be
+    the env's own (gymnasium's FrameStackObservation, padded with the first frame), at
+    episode starts, across autoresets and for every env."""
+    from reach.sim.vector import make_vector_env
+
+    kw = {"obs_mode": "pixels", "image_size": 16, "frame_stack": 3, "max_steps": 5}
+    envs = make_vector_env("reach-3dof", 2, "sync", **kw)
+    buf = ReplayBuffer(400, (16, 16, 3), np.uint8, (), np.uint8, num_envs=2, n_step=1, frame_stack=3)
+    seen: dict[bytes, list[np.ndarray]] = {}
+
+    def note(stacks: np.ndarray) -> None:
+        for s in stacks:
+            seen.setdefault(s[..., -3:].tobytes(), []).append(s)
+
+    obs, _ = envs.reset(seed=0)
+    note(obs)
+    autoreset = np.zeros(2, dtype=bool)
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        actions = rng.integers(0, 9, 2)
+        next_obs, reward, terminated, truncated, _ = envs.step(actions)
+        note(next_obs)
+        buf.add(obs[..., -3:], actions, reward, next_obs[..., -3:], terminated, truncated, ~autoreset)
+        autoreset = terminated | truncated
+        obs = next_obs
+    envs.close()
+    batch = buf.sample(200, rng)
+    for stacks in (batch.obs, batch.next_obs):
+        for s in stacks:
+            shown = seen[s[..., -3:].tobytes()]
+            assert any(np.array_equal(s, t) for t in shown), "a stack the env never showed"

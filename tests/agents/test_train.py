@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from reach.checkpoint import CheckpointError, load_checkpoint
 from reach.cli import main
 from reach.sim import make_env
 from reach.train import (
+    RunDir,
     TrainConfig,
     aux_labels,
     check_agent_hyperparameters,
@@ -74,6 +76,37 @@ def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str, read_reco
         logged = [(r["step"], float(r[key])) for r in records if key in r]
         assert sorted(scalars[key]) == sorted(logged), key
     assert "/samples/observation" in entities
+
+
+def test_a_frame_stacked_run_trains_resumes_evaluates_and_records(
+    tmp_path: Path, capsys: pytest.CaptureFixture, read_recording
+) -> None:
+    from reach.eval.harness import EvalConfig, evaluate_run
+    from reach.eval.record import RecordConfig, record_run
+
+    kw = {"frame_stack": 3, "image_size": 36, "eval_episodes": 1}  # any pixel task: the arm's are short
+    cfg = _cfg(tmp_path, "ddpg", steps=120, checkpoint_every=60, eval_every=120, **kw)
+    train(cfg)
+    config = json.loads((cfg.out / "config.json").read_text())
+    assert config["frame_stack"] == 3
+    said = capsys.readouterr().out
+    assert f"replay {TINY_DDPG.buffer_size} frames = " in said  # one frame per slot, not three
+    png = next((cfg.out / "samples").glob("step_*.png"))
+    assert cv2.imread(str(png)).shape == (36, 36, 3), "samples show the newest frame"
+    ck = cfg.out / "checkpoints"
+    (ck / "latest.pt").write_bytes((ck / "step_60.pt").read_bytes())
+    train(_cfg(tmp_path, "ddpg", steps=120, checkpoint_every=60, eval_every=120, resume=True, **kw))
+    assert load_checkpoint(ck / "latest.pt")["step"] == 120
+    with pytest.raises(CheckpointError, match="frame_stack: checkpoint 3, now 1"):
+        train(_cfg(tmp_path, "ddpg", steps=120, resume=True, **{**kw, "frame_stack": 1}))
+    out = tmp_path / "eval.json"
+    evaluate_run(EvalConfig(run=cfg.out, out=out, domains="sim", episodes=1, workers=1, progress=False))
+    scored = json.loads(out.read_text())
+    assert scored["episodes"] == 1 and scored["checkpoint_step"] == 120 and "sim" in scored["domains"]
+    rrd = tmp_path / "rec.rrd"
+    record_run(RecordConfig(run=cfg.out, out=rrd, domain="sim", episodes=1))
+    entities, _ = read_recording(rrd)
+    assert "/agent/input" in entities
 
 
 def test_state_observations_train_too(tmp_path: Path) -> None:
@@ -191,6 +224,22 @@ def test_resume_runs_to_the_end_without_duplicate_steps(
     assert len([r for r in before if r["step"] <= 80]) == len([r for r in after if r["step"] <= 80])
 
 
+def test_a_resumed_progress_bar_goes_on_from_the_logged_episodes_and_evaluation(tmp_path: Path) -> None:
+    run = RunDir(tmp_path)
+    assert run.progress_history() == ([], None)  # no metrics yet: the bar shows "-", not 0%
+    run.log({"step": 1, "loss/td": 0.5})
+    assert run.progress_history() == ([], None)
+    for i in range(130):
+        run.log({"step": 10 + i, "train/success": i % 3 == 0, "train/final_distance": 0.1})
+    run.log({"step": 200, "eval/success_rate": 0.25})
+    run.log({"step": 300, "eval/success_rate": 0.4})
+    with run.metrics.open("a") as handle:
+        handle.write('{"step": 301, "train/succ')  # a line cut by a kill is skipped
+    successes, evaluated = run.progress_history()
+    assert successes == [i % 3 == 0 for i in range(30, 130)], "the last 100 episodes, in order"
+    assert evaluated == 0.4
+
+
 def test_time_limit_stops_with_a_checkpoint_and_resume_finishes(tmp_path: Path) -> None:
     # A limit that has passed before the first step: the run stops after one step, with the
     # final evaluation and checkpoint it makes at --steps; resuming without a limit finishes.
@@ -271,6 +320,10 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
         (["--idle-penalty", "-1"], "idle_penalty: must be >= 0"),
         (["--task", "dmc-reacher-easy", "--idle-penalty", "0.1"], "idle_penalty: only for the arm tasks"),
         (["--task", "dmc-reacher-hard", "--step-cost", "0.1"], "step_cost: only for the arm tasks"),
+        (["--frame-stack", "0"], "frame_stack: must be at least 1"),
+        (["--frame-stack", "3", "--obs-mode", "state"], "frame_stack: stacks image frames"),
+        (["--frame-stack", "3", "--exact-resume"], "does not keep the envs' frame stacks"),
+        (["--frame-stack", "3", "--dqn.aux-weight", "1", "--dqn.pretrain-episodes", "20"], "fits one frame"),
     ],
 )
 def test_bad_hyperparameters_are_refused(

@@ -72,3 +72,40 @@ def test_bad_vector_arguments() -> None:
         make_vector_env("reach-3dof", 0)
     with pytest.raises(ValueError, match="mode"):
         make_vector_env("reach-3dof", 2, "threads")  # type: ignore[arg-type]
+
+
+def test_frame_stack_pads_with_the_first_frame_and_shifts_each_step() -> None:
+    plain = make_env("dmc-reacher-easy", obs_mode="pixels", image_size=24)
+    stacked = make_env("dmc-reacher-easy", obs_mode="pixels", image_size=24, frame_stack=3)
+    assert stacked.observation_space.shape == (24, 24, 9)
+    first = plain.reset(seed=3)[0]
+    frames = [first, first, first]  # the padding
+    obs, _ = stacked.reset(seed=3)
+    assert obs.shape == (24, 24, 9) and stacked.observation_space.contains(obs)
+    assert np.array_equal(obs, np.concatenate(frames, axis=-1)), "padded with the first frame"
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        action = rng.uniform(-1, 1, 2)
+        frames.append(plain.step(action)[0])
+        obs = stacked.step(action)[0]
+        assert np.array_equal(obs, np.concatenate(frames[-3:], axis=-1)), "oldest first, newest last"
+    plain.close()
+    stacked.close()
+
+
+def test_frame_stack_is_the_same_in_worker_processes_and_refuses_bad_input() -> None:
+    kw = {"obs_mode": "pixels", "image_size": 24, "frame_stack": 2, "max_steps": 3}
+    sync = make_vector_env("reach-3dof", 2, "sync", **kw)
+    batched = make_vector_env("reach-3dof", 2, "async", num_workers=2, **kw)
+    assert batched.single_observation_space.shape == (24, 24, 6)
+    a, b = sync.reset(seed=5)[0], batched.reset(seed=5)[0]
+    assert np.array_equal(a, b)
+    for step in range(8):  # across episode ends (3 steps) and their autoresets
+        actions = np.array([step % 9, (step * 5) % 9])
+        assert np.array_equal(sync.step(actions)[0], batched.step(actions)[0])
+    sync.close()
+    batched.close()
+    with pytest.raises(ValueError, match="image observations"):
+        make_env("reach-3dof", obs_mode="state", frame_stack=2)
+    with pytest.raises(ValueError, match="at least 1"):
+        make_env("reach-3dof", frame_stack=0)
