@@ -18,7 +18,10 @@ def recording(path: str | os.PathLike[str], application_id: str = "reach") -> It
         raise ValueError(f"recording path must end in .rrd, got {path}")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    rec = rr.RecordingStream(application_id)
+    # Chunks close by size, not by the clock: rerun's default closes one every 200 ms, so
+    # on a starved CPU a recording came out of many small chunks, 4x its usual size.
+    batching = rr.ChunkBatcherConfig(flush_tick=3600.0, flush_num_bytes=2 * 2**20)
+    rec = rr.RecordingStream(application_id, batcher_config=batching)
     rec.save(str(tmp))
     try:
         yield rec
