@@ -69,7 +69,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from reach.io import atomic_write_json
-from reach.train import AGENT_CONFIGS, RunDir, TrainConfig, train, trained_to
+from reach.train import AGENT_CONFIGS, RunDir, TrainConfig, saved_run_config, train, trained_to
 
 DEFAULT_RETRIES = 2
 """Retries of a crashed trial (Ray's ``max_retries``) unless the sweep file says otherwise."""
@@ -346,8 +346,7 @@ def check_trial_folder(spec: SweepSpec, trial: Trial, run: Path) -> None:
     """Refuse a trial folder holding a run (or evaluation) with other settings."""
     config_path = run / "config.json"
     if config_path.is_file():
-        # a run saved before --frame-stack existed saw one frame
-        saved = _comparable({"frame_stack": 1, **json.loads(config_path.read_text(encoding="utf-8"))})
+        saved = _comparable(saved_run_config(json.loads(config_path.read_text(encoding="utf-8"))))
         wanted = _comparable(train_config(spec, trial, run).to_json())
         diffs = [
             f"{k}: {saved.get(k)!r} there, {wanted.get(k)!r} now" for k in wanted if saved.get(k) != wanted[k]

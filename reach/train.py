@@ -62,6 +62,9 @@ AGENT_KEYS = (
 )
 AGENT_CONFIGS: dict[str, type[DQNConfig] | type[DDPGConfig]] = {"dqn": DQNConfig, "ddpg": DDPGConfig}
 """The agents by name, with their hyperparameter classes (``TrainConfig.dqn`` / ``.ddpg``)."""
+LEGACY_RUN_VALUES: dict[str, Any] = {"frame_stack": 1}
+"""What a top-level field of config.json meant in runs saved before it existed (before
+session 23 of 2026-12-17: one frame)."""
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds from here on: held out from training resets."""
 
@@ -194,8 +197,14 @@ class TrainConfig:
         return json.loads(json.dumps(dataclasses.asdict(self), default=str))
 
 
+def saved_run_config(config: dict[str, Any]) -> dict[str, Any]:
+    """A run's ``config.json`` with the fields it predates filled as they then meant."""
+    return {**LEGACY_RUN_VALUES, **config}
+
+
 def env_kwargs_from(config: dict[str, Any], domain: str) -> dict[str, Any]:
     """Env arguments of a run's configuration (``config.json``), in ``domain``."""
+    config = saved_run_config(config)
     kwargs: dict[str, Any] = {
         "obs_mode": config["obs_mode"],
         "action_mode": "discrete" if config["agent"] == "dqn" else "continuous",
@@ -205,7 +214,7 @@ def env_kwargs_from(config: dict[str, Any], domain: str) -> dict[str, Any]:
     for name in ("reward", *ARM_REWARD_TERMS):
         if config.get(name) is not None:
             kwargs[name] = config[name]
-    if config.get("frame_stack", 1) > 1:  # runs saved before the option saw one frame
+    if config["frame_stack"] > 1:
         kwargs["frame_stack"] = config["frame_stack"]
     return kwargs
 
@@ -610,7 +619,7 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
     else:
         raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
     current = cfg.to_json()
-    saved = {"frame_stack": 1, **saved}  # runs saved before the option saw one frame
+    saved = saved_run_config(saved)
     check_compatible(saved, current, AGENT_KEYS, source)
     check_agent_hyperparameters(saved, current, source)
     return state
@@ -671,8 +680,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         run.truncate_metrics(step)
     acfg = cfg.agent_config
     space = envs.single_observation_space
-    stack = cfg.frame_stack if cfg.obs_mode == "pixels" else 1
-    frame_shape = (*space.shape[:-1], space.shape[-1] // stack) if stack > 1 else space.shape
+    stack = cfg.frame_stack  # more than 1 only for images (validate)
+    frame_shape = (*space.shape[:-1], space.shape[-1] // stack)
     replay = ReplayBuffer(
         acfg.buffer_size,
         frame_shape,
