@@ -55,6 +55,7 @@ AGENT_KEYS = (
     "obs_mode",
     "image_size",
     "frame_stack",
+    "action_repeat",
     "reward",
     *ARM_REWARD_TERMS,
     "seed",
@@ -62,9 +63,9 @@ AGENT_KEYS = (
 )
 AGENT_CONFIGS: dict[str, type[DQNConfig] | type[DDPGConfig]] = {"dqn": DQNConfig, "ddpg": DDPGConfig}
 """The agents by name, with their hyperparameter classes (``TrainConfig.dqn`` / ``.ddpg``)."""
-LEGACY_RUN_VALUES: dict[str, Any] = {"frame_stack": 1}
+LEGACY_RUN_VALUES: dict[str, Any] = {"frame_stack": 1, "action_repeat": None}
 """What a top-level field of config.json meant in runs saved before it existed (before
-session 23 of 2026-12-17: one frame)."""
+session 23 of 2026-12-17: one frame; before session 24: the task's preset action repeat)."""
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes use seeds from here on: held out from training resets."""
 
@@ -101,6 +102,12 @@ class TrainConfig:
     dm_control reacher, whose velocities one image does not show. The replay memory still
     keeps one frame per step and stacks at sample time. 1: one frame (the arm tasks are
     position-controlled, so one frame shows their whole state)."""
+    action_repeat: int | None = None
+    """dm_control tasks: physics control steps per env step (default: the task's preset, 2,
+    as DrQ-v2). An episode keeps the suite's 1,000 control steps, so its return compares with
+    published scores at any repeat; DrQ's PlaNet-benchmark figures for the reacher use 4.
+    ``--steps`` still counts env steps (agent decisions): 100,000 control steps are 25,000
+    env steps at 4."""
     reward: Literal["dense", "progress", "sparse", "dmc"] | None = None
     """Reward kind (default: the task's preset; see reach.sim.task)."""
     step_cost: float | None = None
@@ -169,6 +176,14 @@ class TrainConfig:
         for name in ARM_REWARD_TERMS:
             if getattr(self, name) is not None and not arm:
                 raise ValueError(f"{name}: only for the arm tasks, not {self.task!r}")
+        if self.action_repeat is not None:
+            if arm:
+                raise ValueError(
+                    f"action_repeat: only for the dm_control tasks; {self.task!r} moves its joints "
+                    "by a fixed step per action (see its action step options)"
+                )
+            if self.action_repeat < 1:
+                raise ValueError(f"action_repeat: must be at least 1, got {self.action_repeat}")
         pick_device(self.device)
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()
         if self.agent == "dqn" and self.dqn.aux_weight > 0:
@@ -211,7 +226,7 @@ def env_kwargs_from(config: dict[str, Any], domain: str) -> dict[str, Any]:
         "domain": domain,
         "image_size": config["image_size"],
     }
-    for name in ("reward", *ARM_REWARD_TERMS):
+    for name in ("reward", "action_repeat", *ARM_REWARD_TERMS):
         if config.get(name) is not None:
             kwargs[name] = config[name]
     if config["frame_stack"] > 1:

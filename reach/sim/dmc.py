@@ -16,6 +16,7 @@ from gymnasium import spaces
 
 from reach.sim import task as T
 from reach.sim.common import RenderedEnv, bounded_space, continuous_actions, pixel_space
+from reach.sim.registry import get_task
 from reach.vision.domains import RenderTarget, make_renderer
 
 _REACH = 0.25  # the suite arm's links sum to 0.22 m; positions stay inside this bound
@@ -35,7 +36,10 @@ class DMCReacherEnv(RenderedEnv):
         image_size: square image size in pixels.
         render_mode: ``None`` or ``rgb_array``.
         reward, max_steps, action_repeat, terminate_on_success, success_bonus: override the
-            preset's :class:`reach.sim.task.DMCTaskConfig`.
+            preset's :class:`reach.sim.task.DMCTaskConfig`. An ``action_repeat`` without a
+            ``max_steps`` keeps the preset's episode length in control steps (the suite's
+            1,000): ``max_steps = ceil(1000 / action_repeat)``, so returns compare with
+            published ones at any repeat (DrQ's PlaNet benchmark uses 4 for the reacher).
 
     Success is the suite's own criterion: the finger within the target's radius plus the
     finger's. By default episodes run their full length as in the suite (``truncated`` at
@@ -58,6 +62,10 @@ class DMCReacherEnv(RenderedEnv):
         terminate_on_success: bool | None = None,
         success_bonus: float | None = None,
     ) -> None:
+        preset = get_task(task).config
+        repeat_given = action_repeat is not None and action_repeat >= 1  # else validate refuses it
+        if repeat_given and max_steps is None and isinstance(preset, T.DMCTaskConfig):
+            max_steps = -(-preset.max_steps * preset.action_repeat // int(action_repeat))
         cfg = self._configure(
             task,
             T.DMCTaskConfig,

@@ -320,6 +320,8 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
         (["--idle-penalty", "-1"], "idle_penalty: must be >= 0"),
         (["--task", "dmc-reacher-easy", "--idle-penalty", "0.1"], "idle_penalty: only for the arm tasks"),
         (["--task", "dmc-reacher-hard", "--step-cost", "0.1"], "step_cost: only for the arm tasks"),
+        (["--action-repeat", "4"], "action_repeat: only for the dm_control tasks"),
+        (["--task", "dmc-reacher-easy", "--action-repeat", "0"], "action_repeat: must be at least 1"),
         (["--frame-stack", "0"], "frame_stack: must be at least 1"),
         (["--frame-stack", "3", "--obs-mode", "state"], "frame_stack: stacks image frames"),
         (["--frame-stack", "3", "--exact-resume"], "does not keep the envs' frame stacks"),

@@ -105,6 +105,22 @@ def test_dmc_success_terminates_when_asked(task: str) -> None:
     assert reward > 0.9  # the suite's tolerance reward, summed over 2 repeats
 
 
+def test_dmc_action_repeat_keeps_the_suites_episode_length() -> None:
+    env = _make("dmc-reacher-easy", "state", "continuous", action_repeat=4)
+    cfg = env.unwrapped.cfg
+    assert (cfg.action_repeat, cfg.max_steps) == (4, 250)  # 1,000 control steps, as at the preset's 2
+    env.reset(seed=0)
+    physics = env.unwrapped._physics
+    t0 = physics.data.time
+    env.step(np.zeros(2, dtype=np.float32))
+    assert physics.data.time == pytest.approx(t0 + 4 * env.unwrapped._env.control_timestep())
+    assert _make("dmc-reacher-easy", "state", "continuous", action_repeat=3).unwrapped.cfg.max_steps == 334
+    explicit = _make("dmc-reacher-easy", "state", "continuous", action_repeat=4, max_steps=7)
+    assert explicit.unwrapped.cfg.max_steps == 7
+    with pytest.raises(ValueError, match="action_repeat: must be at least 1"):
+        _make("dmc-reacher-easy", "state", "continuous", action_repeat=0)
+
+
 @pytest.mark.parametrize("task", list(TASKS))
 def test_step_limit_truncates(task: str) -> None:
     env = _make(task, "state", "discrete", max_steps=4)
