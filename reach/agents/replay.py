@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 
@@ -285,16 +286,25 @@ class ReplayBuffer:
         )
 
     def _stacked(self, slots: np.ndarray) -> np.ndarray:
+        """The observations at ``slots`` with their ``frame_stack - 1`` predecessors in the
+        same episode, oldest first, side by side on the last axis."""
         if self.frame_stack == 1:
             return self.obs[slots]
-        seg = self.segment
+        seg, k = self.segment, self.frame_stack
         base = (slots // seg) * seg
-        frames = []
-        current = slots.copy()
-        for _ in range(self.frame_stack):
-            frames.append(self.obs[current])
+        levels = [slots]  # newest first
+        current = slots
+        for _ in range(k - 1):
             prev = base + (current - base - 1) % seg
             # Stay on the episode's first frame rather than reach into another episode.
             same = (self.episode[prev] == self.episode[slots]) & (prev != slots)
             current = np.where(same, prev, current)
-        return np.concatenate(frames[::-1], axis=-1)
+            levels.append(current)
+        frames = [self.obs[idx] for idx in reversed(levels)]
+        if self.obs.ndim == 4 and self.obs.dtype == np.uint8:
+            # OpenCV's channel merge of the frames as (B * H, W, C) images: about 3x faster
+            # than np.concatenate(axis=-1), whose byte-wise strided copy took 75 ms for 256
+            # stacks of three 84x84 frames (BENCHMARKS.md, issue 4). The same bytes.
+            b, h, w, c = frames[0].shape
+            return cv2.merge([f.reshape(b * h, w, c) for f in frames]).reshape(b, h, w, c * k)
+        return np.concatenate(frames, axis=-1)
