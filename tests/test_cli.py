@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -123,3 +124,14 @@ def test_frames_star_domain_gives_a_row_per_group(tmp_path: Path, capsys: pytest
     assert main(["frames", "--domains", "realistic~glow", "--out", str(tmp_path / "g.png")]) == 2
     assert "unknown appearance field 'glow'" in capsys.readouterr().err
     assert not (tmp_path / "g.png").exists()
+
+
+@pytest.mark.parametrize(("given", "expected"), [(None, "1"), ("0", "0")])
+def test_importing_reach_turns_on_huge_pages_for_torch_unless_set(given: str | None, expected: str) -> None:
+    env = {k: v for k, v in os.environ.items() if k != "THP_MEM_ALLOC_ENABLE"}
+    if given is not None:
+        env["THP_MEM_ALLOC_ENABLE"] = given
+    code = "import os, reach; print(os.environ['THP_MEM_ALLOC_ENABLE'])"
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == expected
