@@ -2,9 +2,10 @@
 
 Importing ``reach`` selects a headless GL backend (before ``mujoco`` is imported) and
 registers the gymnasium environments under the ``reach/`` namespace. It also asks PyTorch's
-CPU allocator (read when ``torch`` is first imported, so only if ``reach`` comes first) to
-back tensors of 2 MB and more with transparent huge pages (``THP_MEM_ALLOC_ENABLE=1``,
-unless set): a fresh 64 MB batch tensor then costs 32 page faults instead of 16,384, and
+CPU allocator to back tensors of 2 MB and more with transparent huge pages
+(``THP_MEM_ALLOC_ENABLE=1``, unless set). PyTorch reads it when ``torch`` is first
+imported, so only if ``reach`` comes first (measured: set after ``import torch``, it had no
+effect). With it, a fresh 64 MB batch tensor costs 32 page faults instead of 16,384, and
 its uint8-to-float conversion took 13 ms instead of 72 ms (BENCHMARKS.md, issue 4).
 """
 

@@ -176,14 +176,11 @@ class TrainConfig:
         for name in ARM_REWARD_TERMS:
             if getattr(self, name) is not None and not arm:
                 raise ValueError(f"{name}: only for the arm tasks, not {self.task!r}")
-        if self.action_repeat is not None:
-            if arm:
-                raise ValueError(
-                    f"action_repeat: only for the dm_control tasks; {self.task!r} moves its joints "
-                    "by a fixed step per action (see its action step options)"
-                )
-            if self.action_repeat < 1:
-                raise ValueError(f"action_repeat: must be at least 1, got {self.action_repeat}")
+        if self.action_repeat is not None and arm:  # its range is the task config's to check
+            raise ValueError(
+                f"action_repeat: only for the dm_control tasks; {self.task!r} moves its joints "
+                "by a fixed step per action (its preset's joint_step and max_joint_change)"
+            )
         pick_device(self.device)
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()
         if self.agent == "dqn" and self.dqn.aux_weight > 0:

@@ -80,9 +80,10 @@ def main() -> None:
         print(json.dumps(_child(a.image_size, a.frame_stack, a.batch, a.updates)))
         return
     args = [f"--image-size={a.image_size}", f"--frame-stack={a.frame_stack}", f"--batch={a.batch}"]
-    rows: dict[str, list[dict[str, float]]] = {"THP_MEM_ALLOC_ENABLE unset": [], "THP_MEM_ALLOC_ENABLE=0": []}
+    variants = {"THP_MEM_ALLOC_ENABLE unset": None, "THP_MEM_ALLOC_ENABLE=0": "0"}
+    rows: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
     for r in range(a.rounds):
-        for name, thp in (("THP_MEM_ALLOC_ENABLE unset", None), ("THP_MEM_ALLOC_ENABLE=0", "0")):
+        for name, thp in variants.items():
             env = dict(os.environ)
             env.pop("THP_MEM_ALLOC_ENABLE", None)
             if thp is not None:

@@ -8,6 +8,7 @@ and shadows and reflections off: ``physics.render`` with its defaults is 20x slo
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -62,10 +63,6 @@ class DMCReacherEnv(RenderedEnv):
         terminate_on_success: bool | None = None,
         success_bonus: float | None = None,
     ) -> None:
-        preset = get_task(task).config
-        repeat_given = action_repeat is not None and action_repeat >= 1  # else validate refuses it
-        if repeat_given and max_steps is None and isinstance(preset, T.DMCTaskConfig):
-            max_steps = -(-preset.max_steps * preset.action_repeat // int(action_repeat))
         cfg = self._configure(
             task,
             T.DMCTaskConfig,
@@ -81,6 +78,11 @@ class DMCReacherEnv(RenderedEnv):
             terminate_on_success=terminate_on_success,
             success_bonus=success_bonus,
         )
+        if action_repeat is not None and max_steps is None:
+            # The preset's episode length in control steps (the suite's 1,000), at this repeat.
+            preset = get_task(task).config
+            control_steps = preset.max_steps * preset.action_repeat
+            cfg = self.cfg = dataclasses.replace(cfg, max_steps=-(-control_steps // cfg.action_repeat))
         # The time limit is ours (max_steps), so the suite never ends an episode by itself.
         self._env = suite.load(
             "reacher", cfg.suite_task, task_kwargs={"random": 0, "time_limit": float("inf")}
