@@ -163,11 +163,6 @@ class TrainConfig:
         if self.frame_stack > 1:
             if self.obs_mode != "pixels":
                 raise ValueError("frame_stack: stacks image frames; state observations have none")
-            if self.exact_resume:
-                raise ValueError(
-                    "frame_stack: --exact-resume does not keep the envs' frame stacks yet; "
-                    "use a plain --resume (the replay memory refills)"
-                )
             if self.agent == "dqn" and self.dqn.pretrain_episodes:
                 raise ValueError("frame_stack: the supervised start (--dqn.pretrain-episodes) fits one frame")
         if self.keep_checkpoints < 0 or self.sample_frames < 0 or self.pretrain_workers < 0:
@@ -732,8 +727,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     next_update = step + acfg.train_freq
     if exact is not None:  # continue mid-episode, with the replay memory as it was
         loop = exact["loop"]
-        set_env_states(envs, loop["envs"])
         obs = exact["loop/obs"]
+        set_env_states(envs, loop["envs"], obs)  # the frame stacks come back from obs
         if labelled:
             obs_aux = exact["loop/obs_aux"]
         replay.load_state_arrays(exact)

@@ -6,6 +6,9 @@ gymnasium's ``FrameStackObservation`` (padded at reset with copies of the first 
 laid out channels-last, ``(H, W, k * C)``, oldest frame first, which is the layout
 :class:`reach.agents.replay.ReplayBuffer` rebuilds at sample time from one stored frame
 per step.
+
+An exact resume (``reach train --exact-resume``) restores the wrapper's frames from the
+stacked observation it last returned (:func:`restore_stack`): the stack holds nothing else.
 """
 
 from __future__ import annotations
@@ -42,3 +45,22 @@ def make_stacked(gym_id: str, kwargs: dict[str, Any]) -> gym.Env:
     kwargs = dict(kwargs)
     k = int(kwargs.pop("frame_stack", 1))
     return stack_frames(gym.make(gym_id, **kwargs), k)
+
+
+def restore_stack(env: gym.Env, stacked: np.ndarray) -> bool:
+    """Refill the frame stack inside ``env`` from ``stacked``, an observation it returned, so
+    that its next steps return what they would have; ``False`` (nothing done) when ``env``
+    stacks no frames."""
+    inner = env
+    while not isinstance(inner, FrameStackObservation):
+        if not isinstance(inner, gym.Wrapper):
+            return False
+        inner = inner.env
+    k = inner.stack_size
+    if stacked.shape != env.observation_space.shape:
+        raise ValueError(
+            f"frame stack: an observation of shape {env.observation_space.shape} needed, got {stacked.shape}"
+        )
+    inner.obs_queue.clear()
+    inner.obs_queue.extend(np.ascontiguousarray(frame) for frame in np.split(stacked, k, axis=-1))
+    return True

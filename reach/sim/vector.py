@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from reach.sim.registry import get_task
-from reach.sim.stack import make_stacked
+from reach.sim.stack import make_stacked, restore_stack
 
 EnvFn = Callable[[], gym.Env]
 
@@ -82,10 +82,15 @@ def _read_states(envs: Sequence[gym.Env], autoreset: Sequence[bool]) -> list[dic
     return [{**env.unwrapped.get_state(), "autoreset": bool(flag)} for env, flag in pairs]
 
 
-def _write_states(envs: Sequence[gym.Env], states: Sequence[dict[str, Any]]) -> list[bool]:
-    """Restore :func:`_read_states` output; returns the autoreset flags."""
-    for env, state in zip(envs, states, strict=True):
+def _write_states(
+    envs: Sequence[gym.Env], states: Sequence[dict[str, Any]], obs: np.ndarray | None = None
+) -> list[bool]:
+    """Restore :func:`_read_states` output, and each env's frame stack from ``obs`` (the
+    observations the envs last returned) if given; returns the autoreset flags."""
+    for i, (env, state) in enumerate(zip(envs, states, strict=True)):
         env.unwrapped.set_state(state)
+        if obs is not None:
+            restore_stack(env, obs[i])
     return [bool(state["autoreset"]) for state in states]
 
 
@@ -136,7 +141,7 @@ def _worker(
             elif command == "get_state":
                 pipe.send(("ok", _read_states(envs, need_reset)))
             elif command == "set_state":
-                need_reset = _write_states(envs, data)
+                need_reset = _write_states(envs, *data)
                 pipe.send(("ok", None))
             elif command == "close":
                 pipe.send(("ok", None))
@@ -280,12 +285,13 @@ class BatchedAsyncVectorEnv(VectorEnv):
             pipe.send(("get_state", None))
         return [state for group in self._gather() for state in group]
 
-    def set_env_states(self, states: Sequence[dict[str, Any]]) -> None:
-        """Restore :meth:`get_env_states` output."""
+    def set_env_states(self, states: Sequence[dict[str, Any]], obs: np.ndarray | None = None) -> None:
+        """Restore :meth:`get_env_states` output (and the frame stacks from ``obs``, see
+        :func:`set_env_states`)."""
         if len(states) != self.num_envs:
             raise ValueError(f"states: {self.num_envs} needed, got {len(states)}")
         for pipe, part in zip(self._pipes, self._slices, strict=True):
-            pipe.send(("set_state", list(states[part])))
+            pipe.send(("set_state", (list(states[part]), None if obs is None else obs[part])))
         self._gather()
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -352,13 +358,16 @@ def get_env_states(envs: VectorEnv) -> list[dict[str, Any]]:
     raise TypeError(f"cannot read env states of {type(envs).__name__}")
 
 
-def set_env_states(envs: VectorEnv, states: Sequence[dict[str, Any]]) -> None:
-    """Restore :func:`get_env_states` output into envs made with the same arguments."""
+def set_env_states(envs: VectorEnv, states: Sequence[dict[str, Any]], obs: np.ndarray | None = None) -> None:
+    """Restore :func:`get_env_states` output into envs made with the same arguments; with
+    ``obs`` (the batch of observations they last returned), their frame stacks too."""
+    if obs is not None and len(obs) != envs.num_envs:
+        raise ValueError(f"obs: {envs.num_envs} observations needed, got {len(obs)}")
     if isinstance(envs, BatchedAsyncVectorEnv):
-        envs.set_env_states(states)
+        envs.set_env_states(states, obs)
         return
     if not isinstance(envs, gym.vector.SyncVectorEnv):
         raise TypeError(f"cannot set env states of {type(envs).__name__}")
     if len(states) != envs.num_envs:
         raise ValueError(f"states: {envs.num_envs} needed, got {len(states)}")
-    envs._autoreset_envs[:] = _write_states(envs.envs, states)
+    envs._autoreset_envs[:] = _write_states(envs.envs, states, obs)

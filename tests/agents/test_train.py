@@ -324,7 +324,6 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
         (["--task", "dmc-reacher-easy", "--action-repeat", "0"], "action_repeat: must be at least 1"),
         (["--frame-stack", "0"], "frame_stack: must be at least 1"),
         (["--frame-stack", "3", "--obs-mode", "state"], "frame_stack: stacks image frames"),
-        (["--frame-stack", "3", "--exact-resume"], "does not keep the envs' frame stacks"),
         (["--frame-stack", "3", "--dqn.aux-weight", "1", "--dqn.pretrain-episodes", "20"], "fits one frame"),
     ],
 )
@@ -384,8 +383,13 @@ def _tensors(state: object) -> list[torch.Tensor]:
 
 
 @pytest.mark.parametrize(
-    ("agent", "domain", "num_envs", "aux_weight"),
-    [("dqn", "randomized", 1, 0.0), ("ddpg", "sim", 2, 0.0), ("dqn", "sim", 2, 1.0)],
+    ("agent", "domain", "num_envs", "aux_weight", "extra"),
+    [
+        ("dqn", "randomized", 1, 0.0, {}),
+        ("ddpg", "sim", 2, 0.0, {}),
+        ("dqn", "sim", 2, 1.0, {}),
+        ("ddpg", "sim", 2, 0.0, {"task": "dmc-reacher-easy", "frame_stack": 3, "action_repeat": 4}),
+    ],
 )
 def test_exact_resume_matches_the_uninterrupted_run(
     tmp_path: Path,
@@ -395,12 +399,22 @@ def test_exact_resume_matches_the_uninterrupted_run(
     domain: str,
     num_envs: int,
     aux_weight: float,
+    extra: dict[str, object],
 ) -> None:
     """Interrupted between checkpoints (mid-episode), resumed with --exact-resume: the same
     metrics, evaluations and final weights as a run that was never interrupted (with the
-    auxiliary loss too: its labels are part of the replay and loop state)."""
+    auxiliary loss too: its labels are part of the replay and loop state; with frame stacks
+    too: the envs' stacks come back from the saved observations)."""
     dqn = dataclasses.replace(TINY_DQN, aux_weight=aux_weight)
-    kw = {"agent": agent, "domain": domain, "num_envs": num_envs, "steps": 240, "eval_every": 120, "dqn": dqn}
+    kw = {
+        "agent": agent,
+        "domain": domain,
+        "num_envs": num_envs,
+        "steps": 240,
+        "eval_every": 120,
+        "dqn": dqn,
+        **extra,
+    }
     clean = _cfg(tmp_path / "clean", exact_resume=True, **kw)
     train(clean)
     import reach.train as train_module

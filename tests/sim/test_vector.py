@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from reach.sim import make_env
-from reach.sim.vector import make_vector_env
+from reach.sim.vector import get_env_states, make_vector_env, set_env_states
 
 KW = {"obs_mode": "pixels", "image_size": 24, "max_steps": 3}
 
@@ -109,3 +109,26 @@ def test_frame_stack_is_the_same_in_worker_processes_and_refuses_bad_input() -> 
         make_env("reach-3dof", obs_mode="state", frame_stack=2)
     with pytest.raises(ValueError, match="at least 1"):
         make_env("reach-3dof", frame_stack=0)
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_env_states_with_frame_stacks_continue_exactly(mode: str) -> None:
+    """States read mid-episode, written into fresh envs with the last observations: the next
+    steps' stacks (and autoresets) are those of the envs that were never stopped."""
+    kw = {"obs_mode": "pixels", "image_size": 24, "frame_stack": 3, "max_steps": 5}
+    rng = np.random.default_rng(1)
+    actions = [rng.uniform(-1, 1, (2, 2)) for _ in range(9)]
+    first = make_vector_env("dmc-reacher-easy", 2, mode, **kw)
+    obs = first.reset(seed=7)[0]
+    for a in actions[:3]:
+        obs = first.step(a)[0]
+    states = get_env_states(first)
+    fresh = make_vector_env("dmc-reacher-easy", 2, mode, **kw)
+    fresh.reset(seed=99)  # other episodes, other stacks, until the states come in
+    set_env_states(fresh, states, obs)
+    for a in actions[3:]:  # across the episode end at step 5 and its autoreset
+        assert np.array_equal(first.step(a)[0], fresh.step(a)[0])
+    with pytest.raises(ValueError, match="2 observations needed"):
+        set_env_states(fresh, states, obs[:1])
+    first.close()
+    fresh.close()
