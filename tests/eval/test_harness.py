@@ -56,6 +56,36 @@ def test_the_same_episode_seeds_in_every_domain(run_dir: Path, tmp_path: Path) -
     assert episode_seeds(5, 4) != episode_seeds(6, 4)
 
 
+def test_appearance_files_and_noisy_readings_are_domains_of_the_cli(run_dir: Path, tmp_path: Path) -> None:
+    """``reach eval`` takes an appearance file and ``readings:WORLD:NOISE`` as domains, on the
+    same episodes as the rest; with no reading noise the agent gets the synthetic images."""
+    room = tmp_path / "green.toml"
+    room.write_text("[colors]\ntarget = [0.1, 0.9, 0.1]\n")
+    out = tmp_path / "e.json"
+    domains = f"synthetic,readings:realistic,readings:realistic:0.05,{room}"
+    assert (
+        main(
+            [
+                "eval",
+                str(run_dir),
+                "--domains",
+                domains,
+                "--episodes",
+                "3",
+                "--no-progress",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    data = json.loads(out.read_text())
+    assert list(data["domains"]) == ["synthetic", "readings:realistic", "readings:realistic:0.05", str(room)]
+    seeds = {tuple(r["episode_seed"] for r in d["per_episode"]) for d in data["domains"].values()}
+    assert seeds == {tuple(episode_seeds(0, 3))}
+    assert data["domains"]["readings:realistic"]["per_episode"] == data["domains"]["synthetic"]["per_episode"]
+
+
 def test_wilson_interval_on_known_inputs() -> None:
     lo, hi = wilson_interval(7, 10)
     assert lo == pytest.approx(0.3968, abs=1e-4) and hi == pytest.approx(0.8922, abs=1e-4)
