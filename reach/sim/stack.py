@@ -47,14 +47,14 @@ def make_stacked(gym_id: str, kwargs: dict[str, Any]) -> gym.Env:
     return stack_frames(gym.make(gym_id, **kwargs), k)
 
 
-def restore_stack(env: gym.Env, stacked: np.ndarray) -> bool:
+def restore_stack(env: gym.Env, stacked: np.ndarray) -> None:
     """Refill the frame stack inside ``env`` from ``stacked``, an observation it returned, so
-    that its next steps return what they would have; ``False`` (nothing done) when ``env``
-    stacks no frames."""
+    that its next steps return what they would have; nothing to do when ``env`` stacks no
+    frames."""
     inner = env
     while not isinstance(inner, FrameStackObservation):
         if not isinstance(inner, gym.Wrapper):
-            return False
+            return
         inner = inner.env
     k = inner.stack_size
     if stacked.shape != env.observation_space.shape:
@@ -63,4 +63,3 @@ def restore_stack(env: gym.Env, stacked: np.ndarray) -> bool:
         )
     inner.obs_queue.clear()
     inner.obs_queue.extend(np.ascontiguousarray(frame) for frame in np.split(stacked, k, axis=-1))
-    return True

@@ -82,6 +82,14 @@ def _read_states(envs: Sequence[gym.Env], autoreset: Sequence[bool]) -> list[dic
     return [{**env.unwrapped.get_state(), "autoreset": bool(flag)} for env, flag in pairs]
 
 
+def _check_states(num_envs: int, states: Sequence[Any], obs: np.ndarray | None) -> None:
+    """One state per env, and one observation per env when ``obs`` is given."""
+    if len(states) != num_envs:
+        raise ValueError(f"states: {num_envs} needed, got {len(states)}")
+    if obs is not None and len(obs) != num_envs:
+        raise ValueError(f"obs: {num_envs} observations needed, got {len(obs)}")
+
+
 def _write_states(
     envs: Sequence[gym.Env], states: Sequence[dict[str, Any]], obs: np.ndarray | None = None
 ) -> list[bool]:
@@ -288,8 +296,7 @@ class BatchedAsyncVectorEnv(VectorEnv):
     def set_env_states(self, states: Sequence[dict[str, Any]], obs: np.ndarray | None = None) -> None:
         """Restore :meth:`get_env_states` output (and the frame stacks from ``obs``, see
         :func:`set_env_states`)."""
-        if len(states) != self.num_envs:
-            raise ValueError(f"states: {self.num_envs} needed, got {len(states)}")
+        _check_states(self.num_envs, states, obs)
         for pipe, part in zip(self._pipes, self._slices, strict=True):
             pipe.send(("set_state", (list(states[part]), None if obs is None else obs[part])))
         self._gather()
@@ -361,13 +368,10 @@ def get_env_states(envs: VectorEnv) -> list[dict[str, Any]]:
 def set_env_states(envs: VectorEnv, states: Sequence[dict[str, Any]], obs: np.ndarray | None = None) -> None:
     """Restore :func:`get_env_states` output into envs made with the same arguments; with
     ``obs`` (the batch of observations they last returned), their frame stacks too."""
-    if obs is not None and len(obs) != envs.num_envs:
-        raise ValueError(f"obs: {envs.num_envs} observations needed, got {len(obs)}")
     if isinstance(envs, BatchedAsyncVectorEnv):
         envs.set_env_states(states, obs)
         return
     if not isinstance(envs, gym.vector.SyncVectorEnv):
         raise TypeError(f"cannot set env states of {type(envs).__name__}")
-    if len(states) != envs.num_envs:
-        raise ValueError(f"states: {envs.num_envs} needed, got {len(states)}")
+    _check_states(envs.num_envs, states, obs)
     envs._autoreset_envs[:] = _write_states(envs.envs, states, obs)
