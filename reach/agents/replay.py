@@ -11,7 +11,7 @@ Termination and truncation stay distinct: an n-step target stops at the first ep
 end inside its window, and bootstraps from the observation there unless the episode
 *terminated* (the bug class of SB3 #934 and CleanRL #460: a time-limit end is not a
 terminal state). Frame stacking, if used, happens at sample time and never reaches into
-the previous episode.
+the previous episode, nor back across the ring's write point (an overwritten frame).
 """
 
 from __future__ import annotations
@@ -216,8 +216,20 @@ class ReplayBuffer:
         return int(np.count_nonzero(self._valid_starts()))
 
     def _is_valid(self, t: np.ndarray) -> np.ndarray:
-        nxt = (t // self.segment) * self.segment + (t % self.segment + 1) % self.segment
-        return (self.kind[t] != OBS_ONLY) & (self.episode[nxt] == self.episode[t]) & (self.episode[t] >= 0)
+        seg = self.segment
+        env, off = t // seg, t % seg
+        nxt = env * seg + (off + 1) % seg
+        ok = (self.kind[t] != OBS_ONLY) & (self.episode[nxt] == self.episode[t]) & (self.episode[t] >= 0)
+        if self.frame_stack > 1:
+            # Once a segment has wrapped, its oldest frames lost their predecessors: a stack
+            # for one of the first frame_stack - 1 slots after the write point would take the
+            # newest frames in their place (or pad with a frame the env never showed twice).
+            # Those few starts are not sampled, unless their episode begins after the oldest
+            # slot (then the stack ends at that episode's first frame, as the env's did).
+            oldest = env * seg + (self.cursor[env] + 1 - env * seg) % seg
+            lost = (self.written[env] == seg) & ((off - oldest % seg) % seg < self.frame_stack - 1)
+            ok &= ~(lost & (self.episode[oldest] == self.episode[t]))
+        return ok
 
     def _valid_starts(self) -> np.ndarray:
         return self._is_valid(np.arange(self.capacity))

@@ -127,6 +127,33 @@ def test_frame_stack_stays_inside_the_episode() -> None:
     assert not any(2.0 in s or 3.0 in s for s in stacks if 10.0 in s)
 
 
+@pytest.mark.parametrize("length", [5, 7, 40])  # episodes shorter than the ring, and one longer
+def test_frame_stacks_after_the_ring_wraps_are_the_frames_the_env_showed(length: int) -> None:
+    """Once the ring has overwritten an episode's first frames, a stack must not take the
+    newest frames (or a repeat of the oldest held one) for the lost ones: every sampled
+    stack is the one the env showed, (v-2, v-1, v) padded with the episode's first frame."""
+    buf = _buf(capacity=16, n_step=2, frame_stack=3)
+    first = {}  # value -> its episode's first value
+    if length < 16:
+        for j in range(60 // length):
+            f = 100.0 * j
+            first.update({f + i: f for i in range(length + 1)})
+            _episode(buf, f, [0.0] * length, "truncated")
+    else:  # one episode, still running, longer than the ring
+        first.update({float(i): 0.0 for i in range(length + 1)})
+        for i in range(length):
+            no = np.zeros(1, dtype=bool)
+            buf.add(np.array([[i]]), np.array([0]), np.array([0.0]), np.array([[i + 1]]), no, no)
+    assert buf.written[0] == buf.segment, "the ring has wrapped"
+    batch = buf.sample(500, np.random.default_rng(0))
+    for stacks in (batch.obs, batch.next_obs):
+        for s in stacks:
+            v = float(s[-1])
+            f = first[v]
+            assert tuple(s) == (max(v - 2, f), max(v - 1, f), v), f"stack {tuple(s)} was never shown"
+    assert len({float(o[-1]) for o in batch.obs}) >= 9, "the other held transitions are still sampled"
+
+
 def test_bad_arguments() -> None:
     with pytest.raises(ValueError, match="too small"):
         ReplayBuffer(4, (1,), np.float32, (), np.int64, n_step=3)
