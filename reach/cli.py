@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import inspect
 import sys
 from dataclasses import dataclass
 from typing import Annotated, Union
@@ -25,31 +26,38 @@ from reach.train import TrainConfig
 from reach.vision.frames import FramesConfig
 
 
+def _about(cls: type) -> str:
+    """A config's docstring as its subcommand's description, without the source indentation
+    of its second and later lines (which the help otherwise prints)."""
+    return inspect.cleandoc(cls.__doc__ or "")
+
+
+BenchCommand = Union[  # noqa: UP007  (tyro reads the subcommands from this Union)
+    Annotated[BenchEnvConfig, subcommand("env", description=_about(BenchEnvConfig))],
+    Annotated[BenchTrainConfig, subcommand("train", description=_about(BenchTrainConfig))],
+    Annotated[BenchSweepConfig, subcommand("sweep", description=_about(BenchSweepConfig))],
+]
+
+
 @dataclass(frozen=True)
 class Bench:
     """Benchmarks: figures and ratios against peers measured in the same run."""
 
-    which: OmitSubcommandPrefixes[
-        Union[  # noqa: UP007  (tyro reads the subcommands from this Union)
-            Annotated[BenchEnvConfig, subcommand("env", description=BenchEnvConfig.__doc__)],
-            Annotated[BenchTrainConfig, subcommand("train", description=BenchTrainConfig.__doc__)],
-            Annotated[BenchSweepConfig, subcommand("sweep", description=BenchSweepConfig.__doc__)],
-        ]
-    ]
+    which: OmitSubcommandPrefixes[BenchCommand]
 
 
 Command = Union[  # noqa: UP007
-    Annotated[TrainConfig, subcommand("train", description=TrainConfig.__doc__)],
-    Annotated[EvalConfig, subcommand("eval", description=EvalConfig.__doc__)],
-    Annotated[RecordConfig, subcommand("record", description=RecordConfig.__doc__)],
-    Annotated[ReportConfig, subcommand("report", description=ReportConfig.__doc__)],
-    Annotated[CompareConfig, subcommand("compare", description=CompareConfig.__doc__)],
-    Annotated[StudyConfig, subcommand("study", description=StudyConfig.__doc__)],
-    Annotated[SweepConfig, subcommand("sweep", description=SweepConfig.__doc__)],
-    Annotated[Bench, subcommand("bench", description=Bench.__doc__)],
-    Annotated[FramesConfig, subcommand("frames", description=FramesConfig.__doc__)],
-    Annotated[DemoConfig, subcommand("demo", description=DemoConfig.__doc__)],
-    Annotated[ClassicConfig, subcommand("classic", description=ClassicConfig.__doc__)],
+    Annotated[TrainConfig, subcommand("train", description=_about(TrainConfig))],
+    Annotated[EvalConfig, subcommand("eval", description=_about(EvalConfig))],
+    Annotated[RecordConfig, subcommand("record", description=_about(RecordConfig))],
+    Annotated[ReportConfig, subcommand("report", description=_about(ReportConfig))],
+    Annotated[CompareConfig, subcommand("compare", description=_about(CompareConfig))],
+    Annotated[StudyConfig, subcommand("study", description=_about(StudyConfig))],
+    Annotated[SweepConfig, subcommand("sweep", description=_about(SweepConfig))],
+    Annotated[Bench, subcommand("bench", description=_about(Bench))],
+    Annotated[FramesConfig, subcommand("frames", description=_about(FramesConfig))],
+    Annotated[DemoConfig, subcommand("demo", description=_about(DemoConfig))],
+    Annotated[ClassicConfig, subcommand("classic", description=_about(ClassicConfig))],
 ]
 
 

@@ -97,6 +97,24 @@ def test_console_script_help() -> None:
         assert command in proc.stdout
 
 
+def test_subcommand_descriptions_are_one_flowing_paragraph() -> None:
+    """A docstring's later lines reach the help without their source indentation (it was
+    printed inside the descriptions of study and demo)."""
+    import typing
+
+    from reach.cli import BenchCommand, Command
+
+    options = [*typing.get_args(Command), *typing.get_args(BenchCommand)]
+    described = 0
+    for option in options:
+        for meta in getattr(option, "__metadata__", ()):
+            text = getattr(meta, "description", None)
+            if text:
+                described += 1
+                assert not any(line.startswith(" ") for line in text.splitlines()), text
+    assert described >= 12, "every subcommand carries its config's docstring"
+
+
 def test_bad_bench_sizes_exit_nonzero(capsys: pytest.CaptureFixture) -> None:
     assert main(["bench", "env", "--sizes", "0"]) == 2
     assert "sizes" in capsys.readouterr().err
