@@ -573,14 +573,14 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
         "ema_tau": 0.0,
         "input_norm": False,
     },
-    "ddpg": {"ema_tau": 0.0},
+    "ddpg": {"ema_tau": 0.0, "encoder": "conv"},
 }
 """What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no
 Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk; before
 session 9: no auxiliary loss; before session 10: a constant learning rate; before session
 12: no averaged weights; before session 16 of 2026-12-16: no pretraining, a trained
 encoder; before session 20 of 2026-12-17: images not standardized; DDPG runs before
-session 13: no averaged weights)."""
+session 13: no averaged weights; before session 26: the conv encoder, the only one then)."""
 
 
 def saved_agent_values(saved: dict[str, Any], agent: str) -> dict[str, Any]:

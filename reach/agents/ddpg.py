@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from typing import Literal
 
 import gymnasium as gym
 import numpy as np
@@ -14,6 +15,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from reach.agents.encoders import (
+    IMAGE_ENCODERS,
     adam,
     is_image_space,
     linear_schedule,
@@ -61,6 +63,10 @@ class DDPGConfig:
     """Random-shift augmentation pad (pixels); 0 turns it off."""
     channels: tuple[int, int, int] = (16, 32, 32)
     """Widths of the three conv layers (images only)."""
+    encoder: Literal["conv", "keypoints"] = "conv"
+    """Image encoder: ``conv`` (flattened feature maps, as DrQ-v2's) or ``keypoints`` (two
+    conv layers and a spatial soft-argmax, ``--dqn.encoder``'s default: positions of what
+    the image shows, at sub-pixel precision). Vector observations use the MLP either way."""
     ema_tau: float = 0.0
     """Greedy policy from a Polyak average of the encoder and actor weights (0: off, the
     online weights), as ``--dqn.ema-tau``: after the n-th update ``ema = (1 - w) * ema + w *
@@ -94,6 +100,8 @@ class DDPGConfig:
             )
         if self.learning_starts < 0 or self.shift_pad < 0:
             raise ValueError("ddpg.learning_starts and ddpg.shift_pad must be >= 0")
+        if self.encoder not in IMAGE_ENCODERS:
+            raise ValueError(f"ddpg.encoder: one of {', '.join(IMAGE_ENCODERS)}, got {self.encoder!r}")
         if not 0 < self.tau <= 1:
             raise ValueError(f"ddpg.tau: in (0, 1], got {self.tau}")
         for name in ("std_start", "std_end", "std_clip"):
@@ -176,7 +184,7 @@ class DDPG:
         self.high = np.asarray(action_space.high, dtype=np.float32)
         torch.manual_seed(seed)
         self.images = is_image_space(obs_space)
-        self.encoder = make_encoder(obs_space, cfg.channels).to(device)
+        self.encoder = make_encoder(obs_space, cfg.channels, cfg.encoder).to(device)
         d = self.encoder.out_dim
         self.actor = Actor(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic = Critic(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)

@@ -80,3 +80,34 @@ def test_averaged_policy_leaves_training_unchanged_and_round_trips_in_checkpoint
     for value in (-0.1, 1.0):
         with pytest.raises(ValueError, match=r"ddpg\.ema_tau"):
             DDPGConfig(ema_tau=value).validate()
+
+
+@pytest.mark.parametrize("encoder", ["conv", "keypoints"])
+def test_image_encoders_act_update_and_round_trip(encoder: str) -> None:
+    """``ddpg.encoder`` picks the image encoder: both act in the action box, learn (the
+    critic's loss falls on a fixed batch) and give the same actions after a state round trip."""
+    obs_space = gym.spaces.Box(0, 255, shape=(40, 40, 6), dtype=np.uint8)
+    action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+    sizes = {"batch_size": 8, "buffer_size": 16, "hidden": 16, "feature_dim": 8, "learning_starts": 0}
+    cfg = DDPGConfig(**sizes, encoder=encoder)
+    agent = DDPG(obs_space, action_space, cfg, 100, torch.device("cpu"), 0)
+    expected = {"conv": "ConvEncoder", "keypoints": "KeypointEncoder"}[encoder]
+    assert type(agent.encoder).__name__ == expected
+    rng = np.random.default_rng(0)
+    obs = rng.integers(0, 256, size=(8, 40, 40, 6), dtype=np.uint8)
+    batch = Batch(
+        obs=obs,
+        action=rng.uniform(-1, 1, size=(8, 2)).astype(np.float32),
+        reward=rng.normal(size=8).astype(np.float32),
+        discount=np.full(8, 0.9, np.float32),
+        next_obs=obs[::-1].copy(),
+    )
+    losses = [agent.update(batch)["critic_loss"] for _ in range(30)]
+    assert losses[-1] < losses[0]
+    actions = agent.act(obs, eval_mode=True)
+    assert actions.shape == (8, 2) and np.all(np.abs(actions) <= 1.0)
+    copy = DDPG(obs_space, action_space, cfg, 100, torch.device("cpu"), 1)
+    copy.load_state_dict(agent.state_dict())
+    assert np.array_equal(copy.act(obs, eval_mode=True), actions)
+    with pytest.raises(ValueError, match=r"ddpg\.encoder: one of conv, keypoints"):
+        DDPGConfig(encoder="resnet").validate()

@@ -284,6 +284,12 @@ def test_resume_refuses_other_agent_hyperparameters_and_reads_old_runs_as_they_r
     ddpg = {"agent": "ddpg", "ddpg": {"gamma": 0.95, "ema_tau": 0.001}}
     with pytest.raises(CheckpointError, match=re.escape("--ddpg.ema-tau was 0.0, now 0.001")):
         check_agent_hyperparameters({"ddpg": {"gamma": 0.95}}, ddpg, Path("c"))
+    # ... and one saved before ddpg.encoder existed had the conv encoder.
+    keypoints = {"agent": "ddpg", "ddpg": {"gamma": 0.95, "encoder": "keypoints"}}
+    with pytest.raises(CheckpointError, match=re.escape("--ddpg.encoder was 'conv', now 'keypoints'")):
+        check_agent_hyperparameters({"ddpg": {"gamma": 0.95}}, keypoints, Path("c"))
+    conv = {"agent": "ddpg", "ddpg": {"encoder": "conv"}}
+    check_agent_hyperparameters({"ddpg": {"gamma": 0.95}}, conv, Path("c"))
 
 
 def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
