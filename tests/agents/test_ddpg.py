@@ -1,5 +1,5 @@
 """DDPG's averaged greedy weights (``ema_tau``): the running mean then the exponential
-average, acting, unchanged training, checkpoints."""
+average, acting, unchanged training, checkpoints; and its two image encoders."""
 
 from __future__ import annotations
 
