@@ -112,7 +112,7 @@ def test_subcommand_descriptions_are_one_flowing_paragraph() -> None:
             if text:
                 described += 1
                 assert not any(line.startswith(" ") for line in text.splitlines()), text
-    assert described >= 12, "every subcommand carries its config's docstring"
+    assert described == len(options), "every subcommand carries its config's docstring"
 
 
 def test_bad_bench_sizes_exit_nonzero(capsys: pytest.CaptureFixture) -> None:

@@ -15,8 +15,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from reach.agents.encoders import (
-    IMAGE_ENCODERS,
     adam,
+    check_image_encoder,
     is_image_space,
     linear_schedule,
     make_encoder,
@@ -100,8 +100,7 @@ class DDPGConfig:
             )
         if self.learning_starts < 0 or self.shift_pad < 0:
             raise ValueError("ddpg.learning_starts and ddpg.shift_pad must be >= 0")
-        if self.encoder not in IMAGE_ENCODERS:
-            raise ValueError(f"ddpg.encoder: one of {', '.join(IMAGE_ENCODERS)}, got {self.encoder!r}")
+        check_image_encoder(self.encoder, "ddpg.encoder")
         if not 0 < self.tau <= 1:
             raise ValueError(f"ddpg.tau: in (0, 1], got {self.tau}")
         for name in ("std_start", "std_end", "std_clip"):

@@ -16,8 +16,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from reach.agents.encoders import (
-    IMAGE_ENCODERS,
     adam,
+    check_image_encoder,
     is_image_space,
     linear_schedule,
     make_encoder,
@@ -195,8 +195,7 @@ class DQNConfig:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
-        if self.encoder not in IMAGE_ENCODERS:
-            raise ValueError(f"dqn.encoder: one of {', '.join(IMAGE_ENCODERS)}, got {self.encoder!r}")
+        check_image_encoder(self.encoder, "dqn.encoder")
         if self.feature_dim < 0:
             raise ValueError(f"dqn.feature_dim: must be >= 0 (0: no trunk), got {self.feature_dim}")
         if self.shift_pad < 0:

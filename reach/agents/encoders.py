@@ -171,6 +171,12 @@ class MLPEncoder(nn.Module):
 IMAGE_ENCODERS: tuple[str, ...] = ("conv", "keypoints")
 
 
+def check_image_encoder(name: str, field: str = "image encoder") -> None:
+    """Refuse an image encoder name not in :data:`IMAGE_ENCODERS`, naming ``field``."""
+    if name not in IMAGE_ENCODERS:
+        raise ValueError(f"{field}: one of {', '.join(IMAGE_ENCODERS)}, got {name!r}")
+
+
 def make_encoder(
     space: gym.spaces.Space,
     channels: tuple[int, int, int] = (16, 32, 32),
@@ -180,8 +186,7 @@ def make_encoder(
     """An image encoder for uint8 images (``conv``: :class:`ConvEncoder`, ``keypoints``:
     :class:`KeypointEncoder`; ``input_norm`` for either), an MLP for flat vectors; anything
     else is refused."""
-    if image_encoder not in IMAGE_ENCODERS:
-        raise ValueError(f"image encoder: one of {', '.join(IMAGE_ENCODERS)}, got {image_encoder!r}")
+    check_image_encoder(image_encoder)
     if is_image_space(space):
         cls = KeypointEncoder if image_encoder == "keypoints" else ConvEncoder
         return cls(tuple(space.shape), channels, input_norm)

@@ -226,9 +226,9 @@ class ReplayBuffer:
             # newest frames in their place (or pad with a frame the env never showed twice).
             # Those few starts are not sampled, unless their episode begins after the oldest
             # slot (then the stack ends at that episode's first frame, as the env's did).
-            oldest = env * seg + (self.cursor[env] + 1 - env * seg) % seg
-            lost = (self.written[env] == seg) & ((off - oldest % seg) % seg < self.frame_stack - 1)
-            ok &= ~(lost & (self.episode[oldest] == self.episode[t]))
+            oldest_off = (self.cursor[env] + 1 - env * seg) % seg
+            lost = (self.written[env] == seg) & ((off - oldest_off) % seg < self.frame_stack - 1)
+            ok &= ~(lost & (self.episode[env * seg + oldest_off] == self.episode[t]))
         return ok
 
     def _valid_starts(self) -> np.ndarray:
