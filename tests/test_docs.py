@@ -1,0 +1,98 @@
+"""The ``reach`` commands that README.md and BENCHMARKS.md give in code blocks parse as
+written: every flag exists, takes the value shown, and no required option is missing (a
+renamed or removed flag, or one made required, fails here before a reader finds it)."""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+
+import pytest
+import tyro
+from tyro.conf import OmitSubcommandPrefixes
+
+from reach.cli import Command
+
+ROOT = Path(__file__).resolve().parents[1]
+# The placeholders the documents use, and what each stands for here.
+PLACEHOLDERS = {"RUN": "runs/x", "S": "0", "D": "sim", "CKPT": "runs/x/checkpoints/latest.pt"}
+
+
+def code_commands(text: str) -> list[tuple[int, str]]:
+    """``(line, command)`` for each ``reach ...`` line of a fenced or indented code block,
+    with its backslash continuations joined."""
+    lines = text.splitlines()
+    found, fenced, i = [], False, 0
+    while i < len(lines):
+        stripped = lines[i].strip()
+        if stripped.startswith("```"):
+            fenced = not fenced
+        elif (fenced or lines[i].startswith("    ")) and stripped.startswith("reach "):
+            start, command = i + 1, stripped
+            while command.endswith("\\") and i + 1 < len(lines):
+                i += 1
+                command = command[:-1].rstrip() + " " + lines[i].strip()
+            found.append((start, command))
+        i += 1
+    return found
+
+
+def argv(command: str) -> list[str]:
+    """The command's arguments after ``reach``: comments, an elided ``...`` tail and the
+    brackets of optional parts dropped, placeholders filled in."""
+    words = [w for w in shlex.split(command, comments=True)[1:] if w != "..."]
+    return [PLACEHOLDERS.get(w.strip("[]"), w.strip("[]")) for w in words]
+
+
+DOCS = [
+    (name, line, cmd)
+    for name in ("README.md", "BENCHMARKS.md")
+    for line, cmd in code_commands((ROOT / name).read_text())
+]
+
+
+def test_the_documents_give_commands() -> None:
+    names = {name for name, _, _ in DOCS}
+    assert names == {"README.md", "BENCHMARKS.md"}
+    assert len(DOCS) >= 30
+
+
+@pytest.mark.parametrize(("name", "line", "command"), DOCS, ids=[f"{n}:{line}" for n, line, _ in DOCS])
+def test_documented_command_parses(name: str, line: int, command: str, capsys: pytest.CaptureFixture) -> None:
+    args = argv(command)
+    try:
+        tyro.cli(OmitSubcommandPrefixes[Command], args=args, prog="reach")
+    except SystemExit as exc:
+        err = capsys.readouterr()
+        if "--help" in args and exc.code == 0:
+            return
+        pytest.fail(f"{name}:{line}: `{command}` does not parse (exit {exc.code}):\n{err.out}{err.err}")
+
+
+def test_a_command_missing_a_required_option_fails_the_check(capsys: pytest.CaptureFixture) -> None:
+    """The check can fail: ``reach eval`` without ``--out`` (as BENCHMARKS.md once gave it)."""
+    with pytest.raises(SystemExit) as exc:
+        args = argv("reach eval RUN --domains sim --episodes 100")
+        tyro.cli(OmitSubcommandPrefixes[Command], args=args, prog="reach")
+    assert exc.value.code == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_code_commands_join_continuations_and_skip_prose() -> None:
+    text = (
+        "Run `reach eval RUN` later.\n\n"
+        "    reach train --steps 10 \\\n        --seed S --out runs/a\n\n"
+        "```bash\nreach frames --out f.png  # grid\n```\nreach demo\n"
+    )
+    assert code_commands(text) == [
+        (3, "reach train --steps 10 --seed S --out runs/a"),
+        (7, "reach frames --out f.png  # grid"),
+    ]
+    assert argv("reach eval RUN [--checkpoint CKPT] --seed S ...") == [
+        "eval",
+        "runs/x",
+        "--checkpoint",
+        "runs/x/checkpoints/latest.pt",
+        "--seed",
+        "0",
+    ]
