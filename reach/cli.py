@@ -79,9 +79,15 @@ RUNNERS: dict[type, str] = {
 }
 
 
+def parse(argv: list[str] | None = None) -> object:
+    """The command's config that ``argv`` (the arguments after ``reach``) gives; tyro prints
+    the usage and raises ``SystemExit`` for bad or missing options and for ``--help``."""
+    return tyro.cli(OmitSubcommandPrefixes[Command], args=argv, prog="reach")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the chosen command; errors print one line and exit 2."""
-    cmd = tyro.cli(OmitSubcommandPrefixes[Command], args=argv, prog="reach")
+    cmd = parse(argv)
     if isinstance(cmd, Bench):
         cmd = cmd.which
     module, function = RUNNERS[type(cmd)].split(":")

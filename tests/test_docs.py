@@ -8,10 +8,8 @@ import shlex
 from pathlib import Path
 
 import pytest
-import tyro
-from tyro.conf import OmitSubcommandPrefixes
 
-from reach.cli import Command
+from reach.cli import parse
 
 ROOT = Path(__file__).resolve().parents[1]
 # The placeholders the documents use, and what each stands for here.
@@ -61,7 +59,7 @@ def test_the_documents_give_commands() -> None:
 def test_documented_command_parses(name: str, line: int, command: str, capsys: pytest.CaptureFixture) -> None:
     args = argv(command)
     try:
-        tyro.cli(OmitSubcommandPrefixes[Command], args=args, prog="reach")
+        parse(args)
     except SystemExit as exc:
         err = capsys.readouterr()
         if "--help" in args and exc.code == 0:
@@ -72,8 +70,7 @@ def test_documented_command_parses(name: str, line: int, command: str, capsys: p
 def test_a_command_missing_a_required_option_fails_the_check(capsys: pytest.CaptureFixture) -> None:
     """The check can fail: ``reach eval`` without ``--out`` (as BENCHMARKS.md once gave it)."""
     with pytest.raises(SystemExit) as exc:
-        args = argv("reach eval RUN --domains sim --episodes 100")
-        tyro.cli(OmitSubcommandPrefixes[Command], args=args, prog="reach")
+        parse(argv("reach eval RUN --domains sim --episodes 100"))
     assert exc.value.code == 2
     assert "--out" in capsys.readouterr().err
 
