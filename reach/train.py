@@ -178,11 +178,12 @@ class TrainConfig:
             )
         pick_device(self.device)
         (self.dqn if self.agent == "dqn" else self.ddpg).validate()
-        if self.agent == "dqn" and self.dqn.aux_weight > 0:
-            # refused here, before the run directory is created (DQN refuses these too)
+        if self.agent_config.aux_weight > 0:
+            # refused here, before the run directory is created (the agents refuse these too)
             if self.obs_mode != "pixels":
-                raise ValueError(AUX_NEEDS_IMAGES)
-            aux_dim(self.dqn, task_joints(self.task))
+                raise ValueError(AUX_NEEDS_IMAGES.replace("dqn.", f"{self.agent}."))
+            if self.agent == "dqn":
+                aux_dim(self.dqn, task_joints(self.task))
         make_env(self.task, **_env_kwargs(self)).close()  # env arguments (e.g. reward) checked here
 
     @property
@@ -428,7 +429,7 @@ def aux_labels(info: dict[str, Any], links: bool = False) -> np.ndarray:
             parts.append(pairs.reshape(len(absolute), -1).astype(np.float32))
     except KeyError as exc:
         raise ValueError(
-            f"dqn.aux_weight: the env's info has no {exc.args[0]!r}; the auxiliary localization "
+            f"aux_weight: the env's info has no {exc.args[0]!r}; the auxiliary localization "
             "loss needs the arm tasks' fingertip and target positions (and joint angles)"
         ) from None
     return np.concatenate(parts, axis=1)
@@ -573,14 +574,15 @@ LEGACY_AGENT_VALUES: dict[str, dict[str, Any]] = {
         "ema_tau": 0.0,
         "input_norm": False,
     },
-    "ddpg": {"ema_tau": 0.0, "encoder": "conv"},
+    "ddpg": {"ema_tau": 0.0, "encoder": "conv", "aux_weight": 0.0},
 }
 """What a field meant in runs saved before it existed (DQN runs before 2026-12-15: no
 Munchausen; before session 7 of 2026-12-15: the flattened conv encoder, no trunk; before
 session 9: no auxiliary loss; before session 10: a constant learning rate; before session
 12: no averaged weights; before session 16 of 2026-12-16: no pretraining, a trained
 encoder; before session 20 of 2026-12-17: images not standardized; DDPG runs before
-session 13: no averaged weights; before session 26: the conv encoder, the only one then)."""
+session 13: no averaged weights; before session 26: the conv encoder, the only one then;
+before session 29: no auxiliary loss)."""
 
 
 def saved_agent_values(saved: dict[str, Any], agent: str) -> dict[str, Any]:
@@ -698,7 +700,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         num_envs=cfg.num_envs,
         n_step=acfg.n_step,
         gamma=acfg.gamma,
-        aux_dim=agent.aux_dim if isinstance(agent, DQN) else 0,
+        aux_dim=agent.aux_dim,
         frame_stack=stack,
     )
     # The replay keeps each step's newest frame and stacks again at sample time.

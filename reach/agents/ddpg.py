@@ -14,6 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from reach.agents.dqn import AUX_DIM, AUX_NEEDS_IMAGES
 from reach.agents.encoders import (
     adam,
     check_image_encoder,
@@ -76,6 +77,13 @@ class DDPGConfig:
     Off by default: on ``reach-3dof`` pixels (seed 1, 40 minutes) it scored 72% and 81%
     where the online weights of the same checkpoints scored 71% and 83% (BENCHMARKS.md,
     "DDPG from pixels, the whole machine per seed"): no gain, unlike DQN's."""
+    aux_weight: float = 0.0
+    """Auxiliary localization loss (images only; 0: off), like ``--dqn.aux-weight``: a head on
+    the encoder's features (``hidden`` units) regresses the fingertip and target xy that the
+    simulator reports in ``info``, and ``aux_weight`` times its mean squared error (m^2) is
+    added to the critic's loss, which is what trains the encoder. Privileged labels at
+    training time only: acting and evaluation use the images alone. Needs an env whose
+    ``info`` carries ``fingertip`` and ``target`` (the arm tasks)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
@@ -108,6 +116,8 @@ class DDPGConfig:
                 raise ValueError(f"ddpg.{name}: must be >= 0, got {getattr(self, name)}")
         if not 0 <= self.ema_tau < 1:
             raise ValueError(f"ddpg.ema_tau: in [0, 1) (0: off), got {self.ema_tau}")
+        if not self.aux_weight >= 0:
+            raise ValueError(f"ddpg.aux_weight: must be >= 0 (0: off), got {self.aux_weight}")
 
 
 class Actor(nn.Module):
@@ -192,7 +202,17 @@ class DDPG:
         # (``ema_tau``), which ``act(eval_mode=True)`` uses when there is one.
         self.policy = nn.ModuleDict({"encoder": self.encoder, "actor": self.actor})
         self.policy_ema = copy.deepcopy(self.policy).requires_grad_(False) if cfg.ema_tau > 0 else None
-        self.encoder_opt = adam(self.encoder.parameters(), lr=cfg.learning_rate)
+        # The auxiliary localization head (``aux_weight``), built after every other module so
+        # that a run without it initialises the same weights as before it existed.
+        self.aux_dim, self.aux = 0, None
+        if cfg.aux_weight > 0:
+            if not self.images:
+                raise ValueError(AUX_NEEDS_IMAGES.replace("dqn.", "ddpg."))
+            self.aux_dim = AUX_DIM
+            self.aux = nn.Sequential(nn.Linear(d, cfg.hidden), nn.ReLU(), nn.Linear(cfg.hidden, AUX_DIM))
+            self.aux.to(device)
+        head = [] if self.aux is None else list(self.aux.parameters())
+        self.encoder_opt = adam([*self.encoder.parameters(), *head], lr=cfg.learning_rate)
         self.actor_opt = adam(self.actor.parameters(), lr=cfg.learning_rate)
         self.critic_opt = adam(self.critic.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng(seed)
@@ -244,9 +264,16 @@ class DDPG:
             target = reward + discount * torch.min(tq1, tq2)
         q1, q2 = self.critic(h, action)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        loss, stats = critic_loss, {}
+        if self.aux is not None:
+            if batch.aux is None:
+                raise ValueError("ddpg.aux_weight > 0 needs batches with labels (a replay with aux_dim)")
+            aux_loss = F.mse_loss(self.aux(h), torch.as_tensor(batch.aux, device=dev))
+            loss = loss + self.cfg.aux_weight * aux_loss
+            stats["aux_mse"] = float(aux_loss.detach())
         self.encoder_opt.zero_grad(set_to_none=True)
         self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
+        loss.backward()
         self.critic_opt.step()
         self.encoder_opt.step()
         # Actor on detached features: the encoder learns from the critic only (DrQ-v2).
@@ -266,6 +293,7 @@ class DDPG:
             "actor_loss": float(actor_loss.detach()),
             "q_mean": float(q1.detach().mean()),
             "std": self.std(),
+            **stats,
         }
 
     # -- checkpoints ------------------------------------------------------------------------------
@@ -284,16 +312,22 @@ class DDPG:
             "rng": self.rng.bit_generator.state,
             "torch_gen": self.torch_gen.get_state(),
             **({"policy_ema": self.policy_ema.state_dict()} if self.policy_ema is not None else {}),
+            **({"aux": self.aux.state_dict()} if self.aux is not None else {}),
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore :meth:`state_dict` output."""
+        """Restore :meth:`state_dict` output; a checkpoint without a part this configuration
+        needs is refused before anything is loaded."""
+        if self.policy_ema is not None and "policy_ema" not in state:
+            raise ValueError("ddpg.ema_tau > 0 but the checkpoint holds no averaged weights (policy_ema)")
+        if self.aux is not None and "aux" not in state:
+            raise ValueError("ddpg.aux_weight > 0 but the checkpoint holds no auxiliary head (aux)")
         for name in ("encoder", "actor", "critic", "critic_target", "encoder_opt", "actor_opt", "critic_opt"):
             getattr(self, name).load_state_dict(state[name])
         self.step, self.updates = int(state["step"]), int(state["updates"])
         self.rng.bit_generator.state = state["rng"]
         self.torch_gen.set_state(state["torch_gen"])
         if self.policy_ema is not None:
-            if "policy_ema" not in state:
-                raise ValueError("ddpg.ema_tau > 0 but the checkpoint holds no averaged weights (policy_ema)")
             self.policy_ema.load_state_dict(state["policy_ema"])
+        if self.aux is not None:
+            self.aux.load_state_dict(state["aux"])

@@ -1,5 +1,6 @@
 """DDPG's averaged greedy weights (``ema_tau``): the running mean then the exponential
-average, acting, unchanged training, checkpoints; and its two image encoders."""
+average, acting, unchanged training, checkpoints; its two image encoders; its auxiliary
+localization loss (``aux_weight``)."""
 
 from __future__ import annotations
 
@@ -111,3 +112,51 @@ def test_image_encoders_act_update_and_round_trip(encoder: str) -> None:
     assert np.array_equal(copy.act(obs, eval_mode=True), actions)
     with pytest.raises(ValueError, match=r"ddpg\.encoder: one of conv, keypoints"):
         DDPGConfig(encoder="resnet").validate()
+
+
+def _image_agent(seed: int = 0, **overrides) -> DDPG:
+    obs_space = gym.spaces.Box(0, 255, shape=(40, 40, 3), dtype=np.uint8)
+    action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+    sizes = {"batch_size": 8, "buffer_size": 16, "hidden": 16, "feature_dim": 8, "learning_starts": 0}
+    return DDPG(obs_space, action_space, DDPGConfig(**sizes, **overrides), 100, torch.device("cpu"), seed)
+
+
+def test_auxiliary_loss_trains_the_encoder_on_labels_and_round_trips() -> None:
+    """``aux_weight``: a head on the encoder regresses the labels (its error falls on a fixed
+    batch), the other networks start as without it, and the head is in the checkpoint."""
+    plain, agent = _image_agent(learning_rate=1e-3), _image_agent(learning_rate=1e-3, aux_weight=1.0)
+    assert agent.aux_dim == 4 and plain.aux_dim == 0 and plain.aux is None
+    nets = ("encoder", "actor", "critic")
+    assert torch.equal(_flat(*(getattr(plain, n) for n in nets)), _flat(*(getattr(agent, n) for n in nets)))
+    rng = np.random.default_rng(0)
+    # Plain-coloured frames (unchanged by the random shift) whose labels are their colours.
+    colours = rng.integers(0, 256, size=(8, 3))
+    obs = np.broadcast_to(colours[:, None, None, :], (8, 40, 40, 3)).astype(np.uint8)
+    labels = colours / 255 - 0.5
+    batch = Batch(
+        obs=obs,
+        action=rng.uniform(-1, 1, size=(8, 2)).astype(np.float32),
+        reward=rng.normal(size=8).astype(np.float32),
+        discount=np.full(8, 0.9, np.float32),
+        next_obs=obs[::-1].copy(),
+        aux=np.concatenate([labels, labels[:, :1]], axis=1).astype(np.float32),
+    )
+    errors = [agent.update(batch)["aux_mse"] for _ in range(150)]
+    assert errors[-1] < 0.5 * errors[0], (errors[0], errors[-1])
+    assert "aux_mse" not in plain.update(batch)
+    copy = _image_agent(seed=1, learning_rate=1e-3, aux_weight=1.0)
+    copy.load_state_dict(agent.state_dict())
+    with torch.no_grad():
+        x = torch.as_tensor(obs)
+        assert torch.equal(copy.aux(copy.encoder(x)), agent.aux(agent.encoder(x)))
+    with pytest.raises(ValueError, match="holds no auxiliary head"):
+        copy.load_state_dict(plain.state_dict())
+    with pytest.raises(ValueError, match="needs batches with labels"):
+        agent.update(dataclasses.replace(batch, aux=None))
+
+
+def test_auxiliary_loss_is_refused_on_vectors_and_below_zero() -> None:
+    with pytest.raises(ValueError, match=r"ddpg\.aux_weight: .*image observations"):
+        _agent(aux_weight=1.0)
+    with pytest.raises(ValueError, match=r"ddpg\.aux_weight: must be >= 0"):
+        DDPGConfig(aux_weight=-1.0).validate()

@@ -394,6 +394,7 @@ def _tensors(state: object) -> list[torch.Tensor]:
         ("dqn", "randomized", 1, 0.0, {}),
         ("ddpg", "sim", 2, 0.0, {}),
         ("dqn", "sim", 2, 1.0, {}),
+        ("ddpg", "sim", 1, 1.0, {}),
         ("ddpg", "sim", 2, 0.0, {"task": "dmc-reacher-easy", "frame_stack": 3, "action_repeat": 4}),
     ],
 )
@@ -411,14 +412,14 @@ def test_exact_resume_matches_the_uninterrupted_run(
     metrics, evaluations and final weights as a run that was never interrupted (with the
     auxiliary loss too: its labels are part of the replay and loop state; with frame stacks
     too: the envs' stacks come back from the saved observations)."""
-    dqn = dataclasses.replace(TINY_DQN, aux_weight=aux_weight)
     kw = {
         "agent": agent,
         "domain": domain,
         "num_envs": num_envs,
         "steps": 240,
         "eval_every": 120,
-        "dqn": dqn,
+        "dqn": dataclasses.replace(TINY_DQN, aux_weight=aux_weight if agent == "dqn" else 0.0),
+        "ddpg": dataclasses.replace(TINY_DDPG, aux_weight=aux_weight if agent == "ddpg" else 0.0),
         **extra,
     }
     clean = _cfg(tmp_path / "clean", exact_resume=True, **kw)
@@ -512,9 +513,13 @@ def test_link_labels_without_an_arm_or_the_loss_are_refused_before_the_run_exist
     assert not cfg.out.exists(), "nothing is created for a refused configuration"
 
 
-def test_auxiliary_loss_on_state_observations_is_refused_before_the_run_exists(tmp_path: Path) -> None:
-    cfg = _cfg(tmp_path, obs_mode="state", dqn=dataclasses.replace(TINY_DQN, aux_weight=1.0))
-    with pytest.raises(ValueError, match="for image observations"):
+@pytest.mark.parametrize("agent", ["dqn", "ddpg"])
+def test_auxiliary_loss_on_state_observations_is_refused_before_the_run_exists(
+    tmp_path: Path, agent: str
+) -> None:
+    tiny = {"dqn": TINY_DQN, "ddpg": TINY_DDPG}[agent]
+    cfg = _cfg(tmp_path, agent, obs_mode="state", **{agent: dataclasses.replace(tiny, aux_weight=1.0)})
+    with pytest.raises(ValueError, match=rf"{agent}\.aux_weight: .*for image observations"):
         train(cfg)
     assert not cfg.out.exists(), "nothing is created for a refused configuration"
 
