@@ -84,8 +84,8 @@ class DDPGConfig:
     added to the critic's loss, which is what trains the encoder. Privileged labels at
     training time only: acting and evaluation use the images alone. Needs an env whose
     ``info`` carries ``fingertip`` and ``target`` (the arm tasks). With ``encoder="keypoints"``
-    and 10 it gave 95% and 94% on ``reach-3dof`` seeds 0 and 2 in 40 minutes, against the
-    defaults' 69% and 83% (BENCHMARKS.md); off by default until a third seed is measured."""
+    and 10 it gave 95.3% on ``reach-3dof`` in 40 minutes (seeds 0-2: 95, 97, 94%), against
+    the defaults' 81.0% (BENCHMARKS.md); off by default (dm_control tasks have no labels)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""

@@ -83,6 +83,18 @@ def test_averaged_policy_leaves_training_unchanged_and_round_trips_in_checkpoint
             DDPGConfig(ema_tau=value).validate()
 
 
+def _image_batch(obs: np.ndarray, rng: np.random.Generator, aux: np.ndarray | None = None) -> Batch:
+    """A batch of 8 transitions on ``obs`` (random actions and rewards, reversed next frames)."""
+    return Batch(
+        obs=obs,
+        action=rng.uniform(-1, 1, size=(8, 2)).astype(np.float32),
+        reward=rng.normal(size=8).astype(np.float32),
+        discount=np.full(8, 0.9, np.float32),
+        next_obs=obs[::-1].copy(),
+        aux=aux,
+    )
+
+
 @pytest.mark.parametrize("encoder", ["conv", "keypoints"])
 def test_image_encoders_act_update_and_round_trip(encoder: str) -> None:
     """``ddpg.encoder`` picks the image encoder: both act in the action box, learn (the
@@ -96,13 +108,7 @@ def test_image_encoders_act_update_and_round_trip(encoder: str) -> None:
     assert type(agent.encoder).__name__ == expected
     rng = np.random.default_rng(0)
     obs = rng.integers(0, 256, size=(8, 40, 40, 6), dtype=np.uint8)
-    batch = Batch(
-        obs=obs,
-        action=rng.uniform(-1, 1, size=(8, 2)).astype(np.float32),
-        reward=rng.normal(size=8).astype(np.float32),
-        discount=np.full(8, 0.9, np.float32),
-        next_obs=obs[::-1].copy(),
-    )
+    batch = _image_batch(obs, rng)
     losses = [agent.update(batch)["critic_loss"] for _ in range(30)]
     assert losses[-1] < losses[0]
     actions = agent.act(obs, eval_mode=True)
@@ -133,14 +139,7 @@ def test_auxiliary_loss_trains_the_encoder_on_labels_and_round_trips() -> None:
     colours = rng.integers(0, 256, size=(8, 3))
     obs = np.broadcast_to(colours[:, None, None, :], (8, 40, 40, 3)).astype(np.uint8)
     labels = colours / 255 - 0.5
-    batch = Batch(
-        obs=obs,
-        action=rng.uniform(-1, 1, size=(8, 2)).astype(np.float32),
-        reward=rng.normal(size=8).astype(np.float32),
-        discount=np.full(8, 0.9, np.float32),
-        next_obs=obs[::-1].copy(),
-        aux=np.concatenate([labels, labels[:, :1]], axis=1).astype(np.float32),
-    )
+    batch = _image_batch(obs, rng, aux=np.concatenate([labels, labels[:, :1]], axis=1).astype(np.float32))
     errors = [agent.update(batch)["aux_mse"] for _ in range(150)]
     assert errors[-1] < 0.5 * errors[0], (errors[0], errors[-1])
     assert "aux_mse" not in plain.update(batch)
