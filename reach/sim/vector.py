@@ -28,8 +28,12 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from reach.cores import core_ids, machine_cores
 from reach.sim.registry import get_task
 from reach.sim.stack import make_stacked, restore_stack
+
+DEFAULT_CONTEXT = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+"""Start method of env workers when none is given."""
 
 EnvFn = Callable[[], gym.Env]
 
@@ -174,7 +178,9 @@ class BatchedAsyncVectorEnv(VectorEnv):
         env_fns: picklable factories, one per env; envs ``[i*k, (i+1)*k)`` live in worker ``i``.
         num_workers: worker processes (at most ``len(env_fns)``).
         pin_workers: pin worker ``i`` to core ``i mod cores`` when workers <= cores (Linux).
-        context: multiprocessing start method (default: the platform's).
+        context: multiprocessing start method (default ``forkserver``: each worker is forked
+            from a clean server process, never from the caller, whose GL context and
+            renderer threads a fork would copy mid-use and leave the worker deadlocked).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -209,9 +215,9 @@ class BatchedAsyncVectorEnv(VectorEnv):
         self._obs = np.ndarray(shape, dtype=space.dtype, buffer=self._shm.buf)
         bounds = np.linspace(0, self.num_envs, num_workers + 1).round().astype(int)
         self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
-        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        cpus = core_ids()
         pin = pin_workers and 0 < num_workers <= len(cpus)
-        ctx = mp.get_context(context)
+        ctx = mp.get_context(context or DEFAULT_CONTEXT)
         self._pipes: list[mp.connection.Connection] = []
         self._procs: list[mp.Process] = []
         for i, part in enumerate(self._slices):
@@ -241,7 +247,7 @@ class BatchedAsyncVectorEnv(VectorEnv):
         for i, pipe in enumerate(self._pipes):
             try:
                 status, payload = pipe.recv()
-            except EOFError:
+            except (EOFError, ConnectionResetError):
                 raise RuntimeError(f"env worker {i} died (exit code {self._procs[i].exitcode})") from None
             if status == "error":
                 raise RuntimeError(f"env worker {i} failed:\n{payload}")
@@ -352,7 +358,7 @@ def make_vector_env(
     fns = [functools.partial(_make, gym_id, dict(env_kwargs)) for _ in range(num_envs)]
     if mode == "sync":
         return gym.vector.SyncVectorEnv(fns)
-    workers = num_workers or min(num_envs, os.cpu_count() or 1)
+    workers = num_workers or min(num_envs, machine_cores())
     return BatchedAsyncVectorEnv(fns, num_workers=workers, pin_workers=pin_workers, context=context)
 
 
