@@ -37,6 +37,9 @@ else:  # pragma: no cover
 MAX_LIGHTS = 3
 MAX_DISTRACTORS = 4
 SHAPES: tuple[str, ...] = ("box", "sphere", "cylinder")
+"""The distractor shapes drawn by default (the presets before lying shapes existed)."""
+ALL_SHAPES: tuple[str, ...] = (*SHAPES, "capsule", "ellipsoid")
+"""Every distractor shape: capsules and ellipsoids lie flat, turned about the vertical."""
 
 
 class AppearanceError(ValueError):
@@ -140,6 +143,13 @@ class LightingSpec:
         default=1.0,
         metadata={"bounds": (0.0, 1.0), "doc": "with shadows on: the chance that an episode casts them"},
     )
+    shadow_size: int = field(
+        default=512,
+        metadata={
+            "bounds": (64, 4096),
+            "doc": "shadow map side in texels (its render cost grows with the square)",
+        },
+    )
 
 
 @dataclass(frozen=True)
@@ -149,6 +159,10 @@ class CameraSpec:
     pos_offset: Range = _r(fixed(0.0, 0.0, 0.0), 3, -1.0, 1.0, "position offset (m)")
     rot_offset: Range = _r(fixed(0.0, 0.0, 0.0), 3, -30.0, 30.0, "roll, pitch, yaw offsets (degrees)")
     fovy: Range = _r(fixed(50.0), 1, 10.0, 120.0, "vertical field of view (degrees)")
+    keep_in_view: bool = field(
+        default=False,
+        metadata={"doc": "redraw the camera until the arm's whole reach lies inside the image"},
+    )
 
 
 @dataclass(frozen=True)
@@ -160,7 +174,7 @@ class DistractorSpec:
         metadata={"bounds": (0, MAX_DISTRACTORS), "doc": "shapes shown, drawn in [low, high]"},
     )
     shapes: tuple[str, ...] = field(
-        default=SHAPES, metadata={"choices": SHAPES, "doc": "shapes to draw from"}
+        default=SHAPES, metadata={"choices": ALL_SHAPES, "doc": "shapes to draw from"}
     )
     size: Range = _r(fixed(0.05), 1, 0.01, 0.2, "half-size (m)")
     color: Range = _color(0.5, 0.5, 0.5, "RGB")
@@ -324,6 +338,13 @@ def _parse(cls: type, data: Any, where: str) -> Any:
         elif hint is str:
             if not isinstance(value, str):
                 raise AppearanceError(f"{here}: expected a string, got {value!r}")
+            kwargs[name] = value
+        elif hint is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise AppearanceError(f"{here}: expected an integer, got {value!r}")
+            lo, hi = meta["bounds"]
+            if not lo <= value <= hi:
+                raise AppearanceError(f"{here}: must lie in [{lo}, {hi}], got {value}")
             kwargs[name] = value
         elif hint is float:
             if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -25,7 +25,10 @@ _SHAPES = {
     "box": mujoco.mjtGeom.mjGEOM_BOX,
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
     "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+    "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
+    "ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID,
 }
+_UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])
 _DISTRACTOR_TOP = 0.05  # below the top of the arm's links (z 0.06 + radius 0.05)
 _SHOWN, _HIDDEN = 0, 5  # geom groups: MuJoCo draws groups 0-2 by default
 _RGB = int(mujoco.mjtTextureRole.mjTEXROLE_RGB)
@@ -54,6 +57,28 @@ class ModelHandles:
         self.cam_pos0 = m.cam_pos[self.camera].copy()
         self.cam_quat0 = m.cam_quat[self.camera].copy()
         self.distractors = [m.geom(f"distractor{i}").id for i in range(MAX_DISTRACTORS)]
+
+
+def camera_rotation(handles: ModelHandles, rot_offset: np.ndarray) -> np.ndarray:
+    """The camera's orientation (3x3, columns its x, y, z axes in the world) after a roll,
+    pitch and yaw offset in degrees, as :func:`apply` writes it."""
+    offset, quat, mat = np.zeros(4), np.zeros(4), np.zeros(9)
+    mujoco.mju_euler2Quat(offset, np.deg2rad(rot_offset), "xyz")
+    mujoco.mju_mulQuat(quat, handles.cam_quat0, offset)
+    mujoco.mju_quat2Mat(mat, quat)
+    return mat.reshape(3, 3)
+
+
+def camera_sees(handles: ModelHandles, a: Sampled, points: np.ndarray) -> bool:
+    """Whether every world point ``(N, 3)`` lies inside the (square) image of ``a``'s camera:
+    in front of it and within its field of view (the scene's camera sits in the world
+    body, so its pose is the offset one)."""
+    local = (
+        np.asarray(points, dtype=np.float64) - (handles.cam_pos0 + a.camera_pos_offset)
+    ) @ camera_rotation(handles, a.camera_rot_offset)
+    depth = -local[:, 2]  # a MuJoCo camera looks along its -z axis
+    half = np.tan(np.deg2rad(a.camera_fovy) / 2)
+    return bool(np.all(depth > 0) and np.all(np.abs(local[:, :2]) <= half * depth[:, None]))
 
 
 def apply(handles: ModelHandles, a: Sampled, patterned: frozenset[str] = frozenset()) -> list[int]:
@@ -116,9 +141,24 @@ def apply(handles: ModelHandles, a: Sampled, patterned: frozenset[str] = frozens
         shape, size, xy, color = a.distractors[i]
         half_h = _DISTRACTOR_TOP / 2
         m.geom_type[geom] = _SHAPES[shape]
+        m.geom_quat[geom] = _UPRIGHT
         if shape == "sphere":
             r = min(size, half_h)
             m.geom_size[geom] = (r, 0, 0)
+            m.geom_pos[geom] = (xy[0], xy[1], r)
+        elif shape in ("capsule", "ellipsoid"):
+            # Lying flat, turned by the bearing of its spot (no extra draw: the episodes of
+            # specs without these shapes stay as they were).
+            r = min(size, half_h)
+            if shape == "capsule":
+                m.geom_size[geom] = (r, max(size - r, 1e-3), 0)
+                lie = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])  # axis along x
+            else:
+                m.geom_size[geom] = (size, 0.6 * size, r)
+                lie = _UPRIGHT
+            turn = np.zeros(4)
+            mujoco.mju_axisAngle2Quat(turn, np.array([0.0, 0.0, 1.0]), float(np.arctan2(xy[1], xy[0])))
+            mujoco.mju_mulQuat(m.geom_quat[geom], turn, lie)
             m.geom_pos[geom] = (xy[0], xy[1], r)
         else:
             m.geom_size[geom] = (size, size, half_h) if shape == "box" else (size, half_h, 0)

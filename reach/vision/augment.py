@@ -11,14 +11,15 @@ import torch
 
 def _shift_index(
     b: int, h: int, w: int, pad: int, generator: torch.Generator | None, device: torch.device
-) -> torch.Tensor:
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Flat pixel indices ``(B * H * W,)`` into a ``(B * H * W)``-row table for one random shift
-    per image in ``[-pad, pad]`` (rows and columns clamped: edge replication)."""
+    per image in ``[-pad, pad]`` (rows and columns clamped: edge replication), and the
+    shifts ``(B, 2)`` (rows, columns) drawn."""
     shifts = torch.randint(0, 2 * pad + 1, (b, 2), generator=generator, device="cpu").to(device) - pad
     rows = (torch.arange(h, device=device)[None, :] + shifts[:, :1]).clamp_(0, h - 1)
     cols = (torch.arange(w, device=device)[None, :] + shifts[:, 1:]).clamp_(0, w - 1)
     base = torch.arange(b, device=device)[:, None, None] * h
-    return ((base + rows[:, :, None]) * w + cols[:, None, :]).reshape(-1)
+    return ((base + rows[:, :, None]) * w + cols[:, None, :]).reshape(-1), shifts
 
 
 def _check(images: torch.Tensor, pad: int, layout: str) -> None:
@@ -83,9 +84,18 @@ def random_shift_hwc(
     ``(B * H * W, C)`` table: 4x faster than advanced indexing over channel-first views
     (measured on 64 x 64 x 3 batches of 64).
     """
+    return random_shift_hwc_moved(images, pad, generator)[0]
+
+
+def random_shift_hwc_moved(
+    images: torch.Tensor, pad: int, generator: torch.Generator | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`random_shift_hwc`, and how far each image's content moved, ``(B, 2)`` as (x, y)
+    pixels, for labels given in pixels (a point at ``p`` is at ``p + moved`` after it)."""
     _check(images, pad, "B, H, W, C")
     if pad == 0:
-        return images
+        return images, torch.zeros(len(images), 2)
     b, h, w, c = images.shape
-    index = _shift_index(b, h, w, pad, generator, images.device)
-    return images.reshape(b * h * w, c).index_select(0, index).reshape(b, h, w, c)
+    index, shifts = _shift_index(b, h, w, pad, generator, images.device)
+    moved = -shifts.flip(1).float()  # output pixel r shows input pixel r + shift
+    return images.reshape(b * h * w, c).index_select(0, index).reshape(b, h, w, c), moved

@@ -6,7 +6,11 @@ Every env asks :func:`make_renderer` for its renderer; the task never branches o
 - ``sim``: clean MuJoCo render with the scene's canonical appearance.
 - ``randomized``: MuJoCo render, appearance sampled per episode (training-time DR).
 - ``randomized-wide``: the same, widened until each ``realistic`` value lies in its range.
+- ``randomized-broad``: training rooms defined without any evaluation room
+  (:mod:`reach.vision.broad`).
 - ``realistic``, ``dim-room``, ``moved-camera``: fixed evaluation presets.
+- ``unseen-00`` ... ``unseen-19``: fixed test rooms of a generator no training uses
+  (:mod:`reach.vision.unseen`); ``unseen`` in a list of domains stands for all of them.
 - a path to a ``.yaml``/``.yml``/``.toml`` appearance file.
 - ``readings:WORLD`` or ``readings:WORLD:NOISE``: the world is rendered in domain WORLD,
   and the agent is fed synthetic images drawn from the arm's joint readings (plus
@@ -35,19 +39,23 @@ from reach.sim.render import MujocoRenderer, Renderer, RenderSettings
 from reach.vision.appearance import (
     AppearanceError,
     AppearanceSpec,
+    Sampled,
     differing_groups,
     load_appearance,
     sample,
     with_canonical,
 )
-from reach.vision.apply import ModelHandles, apply
+from reach.vision.apply import ModelHandles, apply, camera_sees
 from reach.vision.effects import CameraEffects
 from reach.vision.presets import PRESETS
 from reach.vision.synthetic import SyntheticRenderer
+from reach.vision.unseen import UNSEEN, UNSEEN_GROUP
 
 READINGS = "readings"
 CANONICAL_MARK = "~"
 APPEARANCE_SUFFIXES = (".yaml", ".yml", ".toml")
+VIEW_TRIES = 100
+"""Camera redraws of a ``keep_in_view`` spec before it falls back to the scene's camera."""
 
 
 @dataclass(frozen=True)
@@ -74,7 +82,7 @@ class DomainRenderer:
             camera=target.camera,
             shadows=spec.needs_shadows(),
             reflections=spec.needs_reflections(),
-            shadow_size=512,
+            shadow_size=spec.lighting.shadow_size,
         )
         self.spec = spec
         self.physics = physics
@@ -87,11 +95,36 @@ class DomainRenderer:
     def reset(self, rng: np.random.Generator) -> None:
         """Sample this episode's appearance and write it into the model."""
         sampled = sample(self.spec, rng, self.physics.target_xy())
+        if self.spec.camera.keep_in_view:
+            sampled = self._in_view(sampled)
         changed = apply(self.handles, sampled, self.patterned)
         self.physics.forward()  # camera and lights moved
         self.mujoco.upload_textures(changed)
         effects = CameraEffects(sampled.effects, np.random.default_rng(sampled.noise_seed))
         self.effects = effects if effects.active else None
+
+    def _in_view(self, sampled: Sampled) -> Sampled:
+        """``sampled`` with its camera redrawn (from a stream of the episode's own, at most
+        :data:`VIEW_TRIES` times; else the scene's camera) until the workspace, the disc the
+        fingertip can reach (every target's centre lies in it), is inside the image."""
+        reach = float(np.sum(np.linalg.norm(np.diff(self.physics.joint_xy(), axis=0), axis=1)))
+        angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        rim = np.stack([reach * np.cos(angles), reach * np.sin(angles), np.zeros_like(angles)], axis=1)
+        camera, redraw = self.spec.camera, np.random.default_rng(sampled.texture_seed ^ 0xCA3E7A)
+        for _ in range(VIEW_TRIES):
+            if camera_sees(self.handles, sampled, rim):
+                return sampled
+            sampled = dataclasses.replace(
+                sampled,
+                camera_pos_offset=camera.pos_offset.sample(redraw),
+                camera_rot_offset=camera.rot_offset.sample(redraw),
+                camera_fovy=float(camera.fovy.sample(redraw)[0]),
+            )
+        if camera_sees(self.handles, sampled, rim):
+            return sampled
+        return dataclasses.replace(
+            sampled, camera_pos_offset=np.zeros(3), camera_rot_offset=np.zeros(3), camera_fovy=50.0
+        )
 
     def render(self) -> np.ndarray:
         """MuJoCo render, then this episode's camera effects."""
@@ -215,9 +248,13 @@ def appearance_of(name: str) -> AppearanceSpec:
 
 def expand_domains(names: list[str]) -> list[str]:
     """``names`` with each ``BASE~*`` replaced by one ``BASE~GROUP`` per appearance group in
-    which BASE differs from the canonical look (``realistic~*``: ``realistic~colors``, ...)."""
+    which BASE differs from the canonical look (``realistic~*``: ``realistic~colors``, ...),
+    and ``unseen`` by every unseen test room (``unseen-00``, ...)."""
     out: list[str] = []
     for name in names:
+        if name == UNSEEN_GROUP:
+            out.extend(UNSEEN)
+            continue
         split = split_canonical(name)
         if split is None or split[1] != ["*"]:
             out.append(name)

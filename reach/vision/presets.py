@@ -5,7 +5,9 @@ evaluation rooms.
 ``randomized`` samples for the same field (tests/vision check this field by field), so a
 randomized-trained policy evaluated on it measures transfer, not memory.
 ``randomized-wide`` is the other question: the same randomisation widened until each of
-``realistic``'s values lies inside its range for that field.
+``realistic``'s values lies inside its range for that field. ``randomized-broad``
+(:mod:`reach.vision.broad`) is defined without any evaluation room, and the unseen test
+rooms (:mod:`reach.vision.unseen`) come from a generator of their own.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from reach.vision.appearance import (
     fixed,
     span,
 )
+from reach.vision.broad import BROAD
+from reach.vision.unseen import UNSEEN
 
 CANONICAL = AppearanceSpec(name="sim")
 
@@ -194,5 +198,5 @@ MOVED_CAMERA = dataclasses.replace(
 )
 
 PRESETS: dict[str, AppearanceSpec] = {
-    spec.name: spec for spec in (RANDOMIZED, RANDOMIZED_WIDE, REALISTIC, DIM_ROOM, MOVED_CAMERA)
-}
+    spec.name: spec for spec in (RANDOMIZED, RANDOMIZED_WIDE, BROAD, REALISTIC, DIM_ROOM, MOVED_CAMERA)
+} | UNSEEN

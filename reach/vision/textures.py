@@ -5,7 +5,25 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-TEXTURE_KINDS: tuple[str, ...] = ("solid", "checker", "gradient", "noise", "stripes", "wood")
+from reach.vision.photos import HELD_OUT_PHOTOS, TRAINING_PHOTOS, photo_texture
+
+TEXTURE_KINDS: tuple[str, ...] = (
+    "solid",
+    "checker",
+    "gradient",
+    "noise",
+    "stripes",
+    "wood",
+    "photo",
+    "marble",
+    "plaid",
+    "dots",
+    "tiles",
+    "photo-held-out",
+)
+HELD_OUT_KINDS: tuple[str, ...] = ("marble", "plaid", "dots", "tiles", "photo-held-out")
+"""The kinds only the unseen evaluation rooms draw (:mod:`reach.vision.unseen`): no
+training preset may use them."""
 
 
 def make_texture(
@@ -20,7 +38,11 @@ def make_texture(
 
     Args:
         kind: ``solid`` (``color1``), ``checker``, ``gradient``, ``noise`` (smoothed value
-            noise), ``stripes`` or ``wood`` (ring grain; only the realistic preset uses it).
+            noise), ``stripes``, ``wood`` (ring grain; only the realistic preset uses it),
+            ``photo`` (a recoloured crop of a training photograph,
+            :func:`reach.vision.photos.photo_texture`), or one of :data:`HELD_OUT_KINDS`:
+            ``marble`` (veins), ``plaid``, ``dots``, ``tiles`` (with grout) and
+            ``photo-held-out`` (the held-out photographs).
         size: ``(height, width)`` of the texture in pixels.
         color1: first colour, RGB in [0, 1].
         color2: second colour, RGB in [0, 1].
@@ -53,6 +75,26 @@ def make_texture(
         rings = np.sqrt((xx - cx) ** 2 + ((yy - cy) * 0.25) ** 2) / period
         grain = cv2.resize(rng.random((8, 64)).astype(np.float32), (w, h), interpolation=cv2.INTER_CUBIC)
         mix = (0.5 + 0.5 * np.sin(2 * np.pi * (rings + 0.6 * grain))) ** 2
+    elif kind in ("photo", "photo-held-out"):
+        names = TRAINING_PHOTOS if kind == "photo" else HELD_OUT_PHOTOS
+        return (photo_texture(names, size, c1, c2, scale, rng).clip(0, 1) * 255).round().astype(np.uint8)
+    elif kind == "marble":
+        angle = rng.uniform(0, np.pi)
+        t = (xx * np.cos(angle) + yy * np.sin(angle)) / period
+        turbulence = cv2.resize(rng.random((6, 6)).astype(np.float32), (w, h), interpolation=cv2.INTER_CUBIC)
+        mix = (0.5 + 0.5 * np.sin(2 * np.pi * (t + 2.5 * turbulence))) ** 3
+    elif kind == "plaid":
+        bands = [(np.floor(v / period) % 2).astype(np.float32) for v in (xx, yy)]
+        thin = [((v % period) < max(1.0, period / 6)).astype(np.float32) for v in (xx, yy)]
+        mix = np.clip(0.35 * (bands[0] + bands[1]) + 0.6 * np.maximum(thin[0], thin[1]), 0, 1)
+    elif kind == "dots":
+        cx, cy = (xx % period) - period / 2, (yy % period) - period / 2
+        mix = (np.hypot(cx, cy) < period * rng.uniform(0.2, 0.4)).astype(np.float32)
+    elif kind == "tiles":
+        shade = rng.uniform(0.0, 0.35, size=(int(h / period) + 2, int(w / period) + 2)).astype(np.float32)
+        mix = shade[(yy // period).astype(int), (xx // period).astype(int)]
+        grout = ((xx % period) < 1.0) | ((yy % period) < 1.0)
+        mix = np.where(grout, 1.0, mix).astype(np.float32)
     else:
         raise ValueError(f"texture kind: unknown {kind!r}; valid: {', '.join(TEXTURE_KINDS)}")
     img = c1[None, None] * (1 - mix[..., None]) + c2[None, None] * mix[..., None]

@@ -54,7 +54,7 @@ def test_partial_file_keeps_defaults_and_takes_name_from_file(tmp_path: Path) ->
         ("effects: {blur: fuzzy}", "effects.blur: expected a number"),
         ("lighting: {count: [0, 7]}", r"lighting.count: need 0 <= low <= high <= 3"),
         ("lighting: {shadows: 1}", "lighting.shadows: expected true or false"),
-        ("table_texture: {kinds: [plaid]}", "table_texture.kinds: unknown 'plaid'; valid: solid"),
+        ("table_texture: {kinds: [zigzag]}", "table_texture.kinds: unknown 'zigzag'; valid: solid"),
         ("camera: {fovy: {low: 40}}", "camera.fovy: a range table needs exactly 'low' and 'high'"),
         ("distractors: {clearance: 9}", r"distractors.clearance: must lie in \[0.0, 1.0\]"),
         ("sky: blue", "sky: unknown field"),
@@ -100,6 +100,8 @@ NOT_COMPARED = {
     "distractors.clearance": "a placement rule, not an appearance",
     "arm_material.reflectance": "MuJoCo draws reflections on planes and boxes, not capsules",
     "lighting.shadow_chance": "read only with shadows on, which randomized never has",
+    "lighting.shadow_size": "a render setting (the shadow map's resolution), not a value of the room",
+    "camera.keep_in_view": "a sampling rule, not a value of the room",
 }
 
 

@@ -85,7 +85,7 @@ def test_textures(kind: str) -> None:
     else:
         assert len(np.unique(tex.reshape(-1, 3), axis=0)) > 1
     with pytest.raises(ValueError, match="valid: solid"):
-        make_texture("plaid", (4, 4), np.zeros(3), np.ones(3), 0.5, np.random.default_rng(0))
+        make_texture("zigzag", (4, 4), np.zeros(3), np.ones(3), 0.5, np.random.default_rng(0))
 
 
 def test_random_shift_is_a_crop_of_the_edge_padded_image() -> None:
