@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from reach.agents.reinforce import Reinforce, ReinforceConfig
 from reach.agents.tabular import TABULAR, TabularAgent, TabularConfig
+from reach.eval.rollout import rollout
 from reach.io import atomic_write_bytes, atomic_write_json
 from reach.recording import recording
 from reach.sim.maze import LAYOUTS, MazeEnv
@@ -150,26 +151,20 @@ def greedy_maze_runs(env: MazeEnv, agent: TabularAgent, runs: int, rec: Any | No
     """Greedy episodes (random tie-breaking differs run to run) and the paths they take."""
     layout = env.layout
     shortest = _shortest_safe_path(layout)
-    results = []
-    for run in range(runs):
-        s, _ = env.reset()
-        path = [env.cell_of(s)]
-        done, total, terminated = False, 0.0, False
-        while not done:
-            if rec is not None:
-                _log_frame(rec, run, len(path) - 1, env.render(), total)
-            s, r, terminated, truncated, _ = env.step(agent.act(s, eval_mode=True))
-            path.append(env.cell_of(s))
-            total += r
-            done = terminated or truncated
-        results.append(
-            {
-                "return": total,
-                "steps": len(path) - 1,
-                "path": path,
-                "heaven": path[-1] == layout.heaven,
-            }
-        )
+    paths: list[list[tuple[int, int]]] = [[] for _ in range(runs)]
+    totals = [0.0] * runs
+
+    def visit(run: int, step: int, s: Any, info: dict[str, Any], action: Any, reward: float | None) -> None:
+        paths[run].append(env.cell_of(s))
+        totals[run] += reward or 0.0
+        if rec is not None:
+            _log_frame(rec, run, step, env.render(), totals[run])
+
+    episodes = rollout(env, lambda s, info: agent.act(s, eval_mode=True), [None] * runs, on_step=visit)
+    results = [
+        {"return": e.total, "steps": e.steps, "path": path, "heaven": path[-1] == layout.heaven}
+        for e, path in zip(episodes, paths, strict=True)
+    ]
     inner = [cell for r in results for cell in r["path"][1:-1]]
     distances = [env.hell_distance(c) for c in inner] or [0]
     return {
@@ -257,19 +252,17 @@ def eval_reinforce(
     """Evaluation episodes on fresh seeds, sampling the policy (or argmax when ``greedy``)."""
     env = _make_gym(problem, render=rec is not None)
     cap = min(_episode_cap(problem), EVAL_STEP_CAP)
-    returns, reached = [], []
-    for i in range(episodes):
-        obs, _ = env.reset(seed=seed + 10_000 + i)
-        total, terminated = 0.0, False
-        for t in range(cap):
-            if rec is not None and t % 2 == 0:
-                _log_frame(rec, i, t, env.render(), total)
-            obs, r, terminated, truncated, _ = env.step(agent.act(obs, eval_mode=greedy))
-            total += r
-            if terminated or truncated:
-                break
-        returns.append(total)
-        reached.append(bool(terminated))
+    totals = [0.0] * episodes
+
+    def visit(i: int, t: int, obs: Any, info: dict[str, Any], action: Any, reward: float | None) -> None:
+        totals[i] += reward or 0.0
+        if rec is not None and t % 2 == 0:
+            _log_frame(rec, i, t, env.render(), totals[i])
+
+    act = lambda obs, info: agent.act(obs, eval_mode=greedy)  # noqa: E731
+    runs = rollout(env, act, [seed + 10_000 + i for i in range(episodes)], max_steps=cap, on_step=visit)
+    returns = [e.total for e in runs]
+    reached = [e.terminated for e in runs]
     env.close()
     return {
         "episodes": episodes,

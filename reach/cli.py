@@ -22,7 +22,7 @@ from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
 from reach.eval.study import StudyConfig
 from reach.sweep import SweepConfig
-from reach.train import TrainConfig
+from reach.training.config import TrainConfig
 from reach.vision.frames import FramesConfig
 
 
@@ -68,7 +68,7 @@ RUNNERS: dict[type, str] = {
     BenchSweepConfig: "reach.bench.sweep:run",
     FramesConfig: "reach.vision.frames:run",
     DemoConfig: "reach.demo:run",
-    TrainConfig: "reach.train:train",
+    TrainConfig: "reach.training.loop:train",
     EvalConfig: "reach.eval.harness:evaluate_run",
     RecordConfig: "reach.eval.record:record_run",
     ReportConfig: "reach.eval.report:write_report",

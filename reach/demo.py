@@ -50,14 +50,23 @@ def run(cfg: DemoConfig) -> None:
         )
     )
     print("== frames of every domain")
-    domains = ",".join([*domain_names(), "readings:realistic"])
+    rooms = [d for d in domain_names() if not d.startswith("unseen-")]
+    domains = ",".join([*rooms, "unseen-00", "unseen-01", "readings:realistic"])
     frames(FramesConfig(out=cfg.out / "frames.png", domains=domains, seed=cfg.seed))
     print(f"== the short study: {cfg.steps} steps per run")
     dqn = DQNConfig(
         learning_starts=min(2_000, cfg.steps // 4), buffer_size=max(1_000, min(100_000, cfg.steps))
     )
     run_study(
-        StudyConfig(out=cfg.out / "study", steps=cfg.steps, seeds=(cfg.seed,), episodes=cfg.episodes, dqn=dqn)
+        # the sim-to-real arm takes most of an hour (reach study or reach train --agent transfer)
+        StudyConfig(
+            out=cfg.out / "study",
+            steps=cfg.steps,
+            seeds=(cfg.seed,),
+            episodes=cfg.episodes,
+            dqn=dqn,
+            transfer_domain="",
+        )
     )
     print(
         f"demo outputs in {cfg.out}/: bench_env.json, frames.png, study/ (runs, evals, report/, recordings)"

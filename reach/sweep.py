@@ -68,8 +68,12 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
+from reach.cores import machine_cores
 from reach.io import atomic_write_json
-from reach.train import AGENT_CONFIGS, RunDir, TrainConfig, saved_run_config, train, trained_to
+from reach.training.config import AGENT_CONFIGS, TrainConfig
+from reach.training.loop import train
+from reach.training.resume import is_finished
+from reach.training.rundir import RunDir
 
 DEFAULT_RETRIES = 2
 """Retries of a crashed trial (Ray's ``max_retries``) unless the sweep file says otherwise."""
@@ -339,14 +343,14 @@ def train_config(spec: SweepSpec, trial: Trial, run: Path, resume: bool = False)
 
 
 def _comparable(config: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in config.items() if k not in ("out", "resume", "progress", "pretrain_workers")}
+    skip = ("out", "resume", "progress", "pretrain_workers", "schema_version")
+    return {k: v for k, v in config.items() if k not in skip}
 
 
 def check_trial_folder(spec: SweepSpec, trial: Trial, run: Path) -> None:
     """Refuse a trial folder holding a run (or evaluation) with other settings."""
-    config_path = run / "config.json"
-    if config_path.is_file():
-        saved = _comparable(saved_run_config(json.loads(config_path.read_text(encoding="utf-8"))))
+    if RunDir(run).config.is_file():
+        saved = _comparable(RunDir(run).read_config())
         wanted = _comparable(train_config(spec, trial, run).to_json())
         diffs = [
             f"{k}: {saved.get(k)!r} there, {wanted.get(k)!r} now" for k in wanted if saved.get(k) != wanted[k]
@@ -401,7 +405,7 @@ def run_trial(spec_json: dict[str, Any], trial_json: dict[str, Any], out: str) -
             contextlib.redirect_stderr(log),
         ):
             print(f"== attempt {attempt} on {info['host']} (pid {info['pid']})", flush=True)
-            if not eval_path.is_file() and not trained_to(run, spec.steps):
+            if not eval_path.is_file() and not is_finished(train_config(spec, trial, run)):
                 resume = RunDir(run).resumable  # a checkpoint, or a run killed before its first
                 train(train_config(spec, trial, run, resume=resume))
             if not eval_path.is_file():
@@ -427,25 +431,6 @@ def run_trial(spec_json: dict[str, Any], trial_json: dict[str, Any], out: str) -
 
 
 # --- the sweep ---------------------------------------------------------------------------------
-
-
-def _last_step(run: Path) -> int:
-    """Newest ``step`` in metrics.jsonl (reads only the file's tail)."""
-    path = run / "metrics.jsonl"
-    try:
-        with path.open("rb") as handle:
-            handle.seek(0, os.SEEK_END)
-            size = handle.tell()
-            handle.seek(max(0, size - 4096))
-            lines = handle.read().decode("utf-8", "replace").splitlines()
-    except FileNotFoundError:
-        return 0
-    for line in reversed(lines):
-        try:
-            return int(json.loads(line)["step"])
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError):
-            continue
-    return 0
 
 
 class Board:
@@ -484,7 +469,9 @@ class Board:
                 self.attempt[name] = attempt
                 note = f"attempt {attempt}, resuming" if attempt > 1 else ""
                 self.set(name, "running", note)
-            done_steps += min(self.steps, _last_step(run)) if self.state[name] == "running" else 0
+            done_steps += (
+                min(self.steps, RunDir(run).last_logged_step()) if self.state[name] == "running" else 0
+            )
         self.bar.n = done_steps
         counts = {s: sum(v == s for v in self.state.values()) for s in _STATES}
         self.bar.set_postfix_str(", ".join(f"{counts[s]} {s}" for s in _STATES), refresh=False)
@@ -510,8 +497,7 @@ def _start_ray(cfg: SweepConfig) -> Any:
     if cfg.address:
         ray.init(address=cfg.address, **kwargs)
     else:
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-        ray.init(num_cpus=cfg.num_cpus or cores, **kwargs)
+        ray.init(num_cpus=cfg.num_cpus or machine_cores(), **kwargs)
     return ray
 
 

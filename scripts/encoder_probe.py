@@ -36,8 +36,9 @@ import torch
 from torch import nn
 
 import reach  # noqa: F401  (registers the envs)
-from reach.agents.dqn import AUX_DIM, localization_errors
-from reach.agents.encoders import adam, make_encoder
+from reach.agents.aux import AUX_DIM, localization_errors
+from reach.agents.encoders import make_encoder
+from reach.agents.runtime import adam
 from reach.sim import get_task
 from reach.vision.augment import color_jitter
 
@@ -83,7 +84,8 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     """Print the held-out error of a run's auxiliary localization head."""
     from reach.eval.harness import agent_for, load_run
     from reach.sim import make_env
-    from reach.train import EVAL_SEED_BASE, RunDir, env_kwargs_from
+    from reach.training.config import EVAL_SEED_BASE, env_kwargs_from
+    from reach.training.rundir import RunDir
 
     ck = checkpoint or RunDir(run).latest
     config, state = load_run(run, ck)  # refuses a folder that is not a run, or a bad config

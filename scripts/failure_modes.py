@@ -26,7 +26,7 @@ import numpy as np
 import reach  # noqa: F401  (registers the envs)
 from reach.eval.harness import agent_for, episode_seeds
 from reach.sim import make_env
-from reach.train import env_kwargs_from
+from reach.training.config import env_kwargs_from
 
 
 def classify(actions: list[object], angles: list[np.ndarray]) -> str:

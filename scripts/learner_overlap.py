@@ -33,11 +33,10 @@ def _child(part: str, steps: int, train_freq: int) -> float:
     import torch
 
     from reach.agents.dqn import DQN
-    from reach.agents.encoders import set_threads
     from reach.agents.replay import ReplayBuffer
+    from reach.agents.runtime import set_threads
     from reach.bench.train import BenchTrainConfig, bench_dqn_config
     from reach.sim import make_env
-    from reach.train import replay_action_dtype
 
     set_threads()  # the cores, capped by OMP_NUM_THREADS (set by the parent), as reach train does
     bench = BenchTrainConfig(train_freq=train_freq)
@@ -46,7 +45,7 @@ def _child(part: str, steps: int, train_freq: int) -> float:
     agent = DQN(env.observation_space, env.action_space, cfg, steps, torch.device("cpu"), seed=0)
     agent.step = steps  # past the exploration schedule: nearly every action is a network pass
     obs_shape = env.observation_space.shape
-    replay = ReplayBuffer(10_000, obs_shape, "uint8", (), replay_action_dtype(env.action_space))
+    replay = ReplayBuffer(10_000, obs_shape, "uint8", (), np.uint8)
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
 

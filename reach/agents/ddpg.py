@@ -14,40 +14,33 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.dqn import AUX_DIM, AUX_NEEDS_IMAGES
-from reach.agents.encoders import (
-    adam,
-    check_image_encoder,
-    is_image_space,
-    linear_schedule,
-    make_encoder,
-    soft_update,
-    update_average,
-)
+from reach.agents.aux import AUX_DIM, aux_head, aux_loss, needs_images
+from reach.agents.config import AgentConfig
+from reach.agents.encoders import is_image_space
 from reach.agents.replay import Batch
+from reach.agents.runtime import adam, linear_schedule, soft_update, update_average
 from reach.vision.augment import random_shift_hwc
 
 
 @dataclass(frozen=True)
-class DDPGConfig:
+class DDPGConfig(AgentConfig):
     """DDPG hyperparameters (every one is a ``reach train --ddpg.*`` flag)."""
 
+    encoder: Literal["conv", "keypoints"] = "conv"
+    """Image encoder: conv (flattened feature maps, as DrQ-v2's) or keypoints (two conv
+    layers and a spatial soft-argmax)."""
     learning_rate: float = 3e-4
     """Adam step size of actor, critic and encoder."""
     gamma: float = 0.95
     """Discount."""
     batch_size: int = 64
     """Transitions per update."""
-    buffer_size: int = 100_000
-    """Replay capacity in frames."""
-    learning_starts: int = 2_000
-    """Env steps of uniform random actions before learning."""
     train_freq: int = 2
     """Env steps per update (DrQ-v2 updates every 2 steps)."""
-    n_step: int = 3
-    """n-step returns."""
     tau: float = 0.01
     """Polyak weight of the target critic."""
+    shift_pad: int = 4
+    """Random-shift augmentation pad (pixels; 0: off)."""
     std_start: float = 1.0
     """Exploration noise std at the start of the schedule."""
     std_end: float = 0.1
@@ -58,68 +51,16 @@ class DDPGConfig:
     """Clip of the target-policy smoothing noise."""
     feature_dim: int = 50
     """Size of the actor and critic trunk (LayerNorm + tanh over encoder features)."""
-    hidden: int = 256
-    """Units of the actor and critic MLPs."""
-    shift_pad: int = 4
-    """Random-shift augmentation pad (pixels); 0 turns it off."""
-    channels: tuple[int, int, int] = (16, 32, 32)
-    """Widths of the three conv layers (images only)."""
-    encoder: Literal["conv", "keypoints"] = "conv"
-    """Image encoder: ``conv`` (flattened feature maps, as DrQ-v2's) or ``keypoints`` (two
-    conv layers and a spatial soft-argmax, ``--dqn.encoder``'s default: positions of what
-    the image shows, at sub-pixel precision). Vector observations use the MLP either way."""
-    ema_tau: float = 0.0
-    """Greedy policy from a Polyak average of the encoder and actor weights (0: off, the
-    online weights), as ``--dqn.ema-tau``: after the n-th update ``ema = (1 - w) * ema + w *
-    online`` with ``w = max(ema_tau, 1 / n)``. Only ``act(eval_mode=True)`` uses it
-    (periodic evaluations, ``reach eval``, ``reach record``); exploration and the critic's
-    targets use the online networks, so a seeded run trains the same with or without it.
-    Off by default: on ``reach-3dof`` pixels (seed 1, 40 minutes) it scored 72% and 81%
-    where the online weights of the same checkpoints scored 71% and 83% (BENCHMARKS.md,
-    "DDPG from pixels, the whole machine per seed"): no gain, unlike DQN's."""
-    aux_weight: float = 0.0
-    """Auxiliary localization loss (images only; 0: off), like ``--dqn.aux-weight``: a head on
-    the encoder's features (``hidden`` units) regresses the fingertip and target xy that the
-    simulator reports in ``info``, and ``aux_weight`` times its mean squared error (m^2) is
-    added to the critic's loss, which is what trains the encoder. Privileged labels at
-    training time only: acting and evaluation use the images alone. Needs an env whose
-    ``info`` carries ``fingertip`` and ``target`` (the arm tasks). With ``encoder="keypoints"``
-    and 10 it gave 95.3% on ``reach-3dof`` in 40 minutes (seeds 0-2: 95, 97, 94%), against
-    the defaults' 81.0% (BENCHMARKS.md); off by default (dm_control tasks have no labels)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
-        if not self.learning_rate > 0:
-            raise ValueError(f"ddpg.learning_rate: must be positive, got {self.learning_rate}")
-        if not 0 <= self.gamma <= 1:
-            raise ValueError(f"ddpg.gamma: in [0, 1], got {self.gamma}")
-        for name in (
-            "batch_size",
-            "buffer_size",
-            "train_freq",
-            "n_step",
-            "std_steps",
-            "feature_dim",
-            "hidden",
-        ):
+        self.validate_shared("ddpg")
+        for name in ("std_steps", "feature_dim"):
             if getattr(self, name) < 1:
                 raise ValueError(f"ddpg.{name}: must be at least 1, got {getattr(self, name)}")
-        if self.batch_size > self.buffer_size:
-            raise ValueError(
-                f"ddpg.batch_size {self.batch_size} is larger than ddpg.buffer_size {self.buffer_size}"
-            )
-        if self.learning_starts < 0 or self.shift_pad < 0:
-            raise ValueError("ddpg.learning_starts and ddpg.shift_pad must be >= 0")
-        check_image_encoder(self.encoder, "ddpg.encoder")
-        if not 0 < self.tau <= 1:
-            raise ValueError(f"ddpg.tau: in (0, 1], got {self.tau}")
         for name in ("std_start", "std_end", "std_clip"):
-            if getattr(self, name) < 0:
+            if not getattr(self, name) >= 0:
                 raise ValueError(f"ddpg.{name}: must be >= 0, got {getattr(self, name)}")
-        if not 0 <= self.ema_tau < 1:
-            raise ValueError(f"ddpg.ema_tau: in [0, 1) (0: off), got {self.ema_tau}")
-        if not self.aux_weight >= 0:
-            raise ValueError(f"ddpg.aux_weight: must be >= 0 (0: off), got {self.aux_weight}")
 
 
 class Actor(nn.Module):
@@ -195,7 +136,9 @@ class DDPG:
         self.high = np.asarray(action_space.high, dtype=np.float32)
         torch.manual_seed(seed)
         self.images = is_image_space(obs_space)
-        self.encoder = make_encoder(obs_space, cfg.channels, cfg.encoder).to(device)
+        if cfg.input_norm and not self.images:
+            raise ValueError("ddpg.input_norm: standardizes images; this env observes vectors")
+        self.encoder = cfg.make_encoder(obs_space).to(device)
         d = self.encoder.out_dim
         self.actor = Actor(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic = Critic(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
@@ -209,10 +152,9 @@ class DDPG:
         self.aux_dim, self.aux = 0, None
         if cfg.aux_weight > 0:
             if not self.images:
-                raise ValueError(AUX_NEEDS_IMAGES.replace("dqn.", "ddpg."))
+                raise ValueError(needs_images("ddpg"))
             self.aux_dim = AUX_DIM
-            self.aux = nn.Sequential(nn.Linear(d, cfg.hidden), nn.ReLU(), nn.Linear(cfg.hidden, AUX_DIM))
-            self.aux.to(device)
+            self.aux = aux_head(d, cfg.hidden, AUX_DIM).to(device)
         head = [] if self.aux is None else list(self.aux.parameters())
         self.encoder_opt = adam([*self.encoder.parameters(), *head], lr=cfg.learning_rate)
         self.actor_opt = adam(self.actor.parameters(), lr=cfg.learning_rate)
@@ -252,9 +194,24 @@ class DDPG:
         # Actions were stored in env units; the networks work in [-1, 1].
         low, high = torch.as_tensor(self.low, device=dev), torch.as_tensor(self.high, device=dev)
         action = 2.0 * (torch.as_tensor(batch.action, device=dev).float() - low) / (high - low) - 1.0
+        h = self.encoder(obs)
+        stats = self.update_critic(h, action, next_obs, batch)
+        # Actor on detached features: the encoder learns from the critic only (DrQ-v2).
+        stats.update(self.update_actor(h.detach()))
+        soft_update(self.critic_target, self.critic, self.cfg.tau)
+        self.updates += 1
+        if self.policy_ema is not None:
+            update_average(self.policy_ema, self.policy, self.cfg.ema_tau, self.updates)
+        return {**stats, "std": self.std()}
+
+    def update_critic(
+        self, h: torch.Tensor, action: torch.Tensor, next_obs: torch.Tensor, batch: Batch
+    ) -> dict[str, float]:
+        """The twin critics and the encoder (with the auxiliary loss) on the clipped double-Q
+        n-step target."""
+        dev = self.device
         reward = torch.as_tensor(batch.reward, device=dev)
         discount = torch.as_tensor(batch.discount, device=dev)
-        h = self.encoder(obs)
         with torch.no_grad():
             h_next = self.encoder(next_obs)
             mu = self.actor(h_next)
@@ -266,37 +223,28 @@ class DDPG:
             target = reward + discount * torch.min(tq1, tq2)
         q1, q2 = self.critic(h, action)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
-        loss, stats = critic_loss, {}
+        loss = critic_loss
+        stats = {"critic_loss": float(critic_loss.detach()), "q_mean": float(q1.detach().mean())}
         if self.aux is not None:
-            if batch.aux is None:
-                raise ValueError("ddpg.aux_weight > 0 needs batches with labels (a replay with aux_dim)")
-            aux_loss = F.mse_loss(self.aux(h), torch.as_tensor(batch.aux, device=dev))
-            loss = loss + self.cfg.aux_weight * aux_loss
-            stats["aux_mse"] = float(aux_loss.detach())
+            extra = aux_loss(self.aux, h, batch.aux, "ddpg")
+            loss = loss + self.cfg.aux_weight * extra
+            stats["aux_mse"] = float(extra.detach())
         self.encoder_opt.zero_grad(set_to_none=True)
         self.critic_opt.zero_grad(set_to_none=True)
         loss.backward()
         self.critic_opt.step()
         self.encoder_opt.step()
-        # Actor on detached features: the encoder learns from the critic only (DrQ-v2).
-        hd = h.detach()
-        a = self.actor(hd)
-        aq1, aq2 = self.critic(hd, a)
+        return stats
+
+    def update_actor(self, h: torch.Tensor) -> dict[str, float]:
+        """The actor up the critics' minimum, on detached features."""
+        a = self.actor(h)
+        aq1, aq2 = self.critic(h, a)
         actor_loss = -torch.min(aq1, aq2).mean()
         self.actor_opt.zero_grad(set_to_none=True)
         actor_loss.backward()
         self.actor_opt.step()
-        soft_update(self.critic_target, self.critic, self.cfg.tau)
-        self.updates += 1
-        if self.policy_ema is not None:
-            update_average(self.policy_ema, self.policy, self.cfg.ema_tau, self.updates)
-        return {
-            "critic_loss": float(critic_loss.detach()),
-            "actor_loss": float(actor_loss.detach()),
-            "q_mean": float(q1.detach().mean()),
-            "std": self.std(),
-            **stats,
-        }
+        return {"actor_loss": float(actor_loss.detach())}
 
     # -- checkpoints ------------------------------------------------------------------------------
     def state_dict(self) -> dict:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from typing import Literal
 
 import gymnasium as gym
 import numpy as np
@@ -15,76 +14,29 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.encoders import (
-    adam,
-    check_image_encoder,
-    is_image_space,
-    linear_schedule,
-    make_encoder,
-    soft_update,
-    update_average,
-)
+from reach.agents.aux import aux_dim, aux_head, aux_loss, needs_images
+from reach.agents.config import AgentConfig
+from reach.agents.encoders import is_image_space
 from reach.agents.replay import Batch
+from reach.agents.runtime import adam, linear_schedule, soft_update, update_average
 from reach.vision.augment import random_shift_hwc
-
-AUX_DIM = 4
-"""Labels of the auxiliary localization loss: fingertip x, y and target x, y (metres); with
-``aux_links``, two more per joint (see :func:`aux_dim`)."""
-
-
-def localization_errors(predicted: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """Euclidean error (m) of the fingertip and of the target in each frame, ``(frames, 2)``,
-    from auxiliary outputs and labels (their first ``AUX_DIM`` columns: fingertip xy, target
-    xy; link directions, where present, are not scored)."""
-    d = np.asarray(predicted)[:, :AUX_DIM] - np.asarray(labels)[:, :AUX_DIM]
-    return np.linalg.norm(d.reshape(-1, 2, 2), axis=2)
-
-
-def aux_dim(cfg: DQNConfig, n_joints: int) -> int:
-    """Width of the auxiliary labels: 0 without the loss, else :data:`AUX_DIM` plus, with
-    ``aux_links``, the cosine and sine of each link's absolute angle."""
-    if cfg.aux_weight <= 0:
-        return 0
-    if not cfg.aux_links:
-        return AUX_DIM
-    if n_joints < 1:
-        raise ValueError("dqn.aux_links: needs an arm task (the number of joints is unknown)")
-    return AUX_DIM + 2 * n_joints
-
-
-AUX_NEEDS_IMAGES = "dqn.aux_weight: the auxiliary localization loss is for image observations"
-"""The refusal of the auxiliary loss on observations that are not images (the agent's and
-``reach train``'s, which refuses it before the run directory exists)."""
 
 
 @dataclass(frozen=True)
-class DQNConfig:
+class DQNConfig(AgentConfig):
     """DQN hyperparameters (every one is a ``reach train --dqn.*`` flag)."""
 
-    learning_rate: float = 5e-4
-    """Adam step size."""
+    ema_tau: float = 2e-4
+    """Act greedily with a Polyak average of the online weights (0: off): after the n-th
+    update ``ema = (1 - w) * ema + w * online`` with ``w = max(ema_tau, 1 / n)``. Only the
+    greedy policy uses it; exploration and the TD targets use the online and target nets."""
     lr_end_factor: float = 1.0
-    """Adam step size at the end of the run as a fraction of ``learning_rate``, reached
-    linearly over the run's env steps (1: constant), as ``torch.optim.lr_scheduler.LinearLR``'s
-    ``end_factor``."""
-    gamma: float = 0.99
-    """Discount (0.99 measured best of 0 to 0.99 on ``reach-3dof``: BENCHMARKS.md)."""
-    batch_size: int = 32
-    """Transitions per update."""
-    buffer_size: int = 100_000
-    """Replay capacity in frames."""
-    learning_starts: int = 2_000
-    """Env steps of random-ish experience before the first update."""
-    train_freq: int = 4
-    """Env steps (summed over parallel envs) per gradient update."""
+    """Step size at the end of the run as a fraction of ``learning_rate``, reached linearly
+    over the run's env steps (1: constant)."""
     gradient_steps: int = 1
     """Updates each time ``train_freq`` steps have passed."""
-    n_step: int = 3
-    """n-step returns."""
     target_update_interval: int = 500
-    """Env steps between target-network updates."""
-    tau: float = 1.0
-    """Target update weight: 1.0 copies (hard), below 1 averages (Polyak)."""
+    """Env steps between hard target-network copies (with ``tau`` 1)."""
     eps_start: float = 1.0
     """Exploration at step 0."""
     eps_end: float = 0.05
@@ -94,122 +46,46 @@ class DQNConfig:
     max_grad_norm: float = 10.0
     """Gradient clipping (global norm)."""
     double: bool = True
-    """Double DQN: the online net picks the next action, the target net scores it."""
+    """Double-DQN targets when Munchausen is off (``munchausen_alpha`` 0): the online net picks
+    the next action, the target net scores it."""
     dueling: bool = True
     """Dueling head: value plus mean-centred advantages."""
-    hidden: int = 256
-    """Units of the head's hidden layer."""
-    encoder: Literal["keypoints", "conv"] = "keypoints"
-    """Image encoder: ``keypoints`` (two conv layers and a spatial soft-argmax: each
-    channel's expected x and y) or ``conv`` (three conv layers, flattened). On
-    ``reach-3dof`` from 64x64 pixels the keypoints gave 50% greedy success at 120k steps
-    where the conv encoder gave 6-14% (BENCHMARKS.md)."""
     feature_dim: int = 0
-    """DrQ-v2's trunk (Linear to this size, LayerNorm, tanh) between the encoder and the head
-    when above 0 (0: the encoder feeds the head directly)."""
-    channels: tuple[int, int, int] = (16, 32, 32)
-    """Widths of the three conv layers (images only)."""
-    input_norm: bool = False
-    """Standardize each image's channels over its pixels before the encoder (mean 0, spread
-    1): the room's overall brightness, contrast and colour cast are taken out, with no
-    knowledge of the target room (images only)."""
-    shift_pad: int = 0
-    """DrQ random-shift augmentation of image batches by up to this many pixels (0: off)."""
+    """DrQ-v2's trunk (Linear to this size, LayerNorm, tanh) between encoder and head (0: none)."""
     munchausen_alpha: float = 0.9
-    """Munchausen DQN (Vieillard et al. 2020) when above 0 (0 turns it off): the target adds
-    ``alpha * clip(tau * log pi(a|s), clip, 0)`` for the action taken and bootstraps on the
-    soft value of ``pi = softmax(Q_target / tau)`` (``double`` then has no effect). It widens
-    the gaps between the actions' values by about ``1 / (1 - alpha)``; the paper uses 0.9.
-    On ``reach-3dof`` from the state vector it reached 84% at 200k steps on 2 seeds against
-    66% without it (BENCHMARKS.md, "Munchausen DQN")."""
+    """Munchausen DQN (Vieillard et al. 2020; 0: off): the target adds ``alpha * clip(tau *
+    log pi(a|s), clip, 0)`` for the action taken and bootstraps on the soft value of ``pi =
+    softmax(Q_target / tau)``."""
     munchausen_tau: float = 0.03
     """Munchausen entropy temperature."""
     munchausen_clip: float = -1.0
     """Lower clip of the Munchausen term ``tau * log pi``."""
-    aux_weight: float = 0.0
-    """Auxiliary localization loss (images only; 0: off): a head on the encoder's features
-    (``hidden`` units, as the Q head) regresses the fingertip and target xy that the
-    simulator reports in ``info``, and ``aux_weight`` times its mean squared error (in m^2)
-    is added to the TD loss. Privileged labels at training time only: acting and
-    evaluation use the images alone. Needs an env whose ``info`` carries ``fingertip`` and
-    ``target`` (the arm tasks)."""
     aux_links: bool = False
     """With ``aux_weight``: also regress each link's direction (cosine and sine of its
-    absolute angle, from ``info["joint_angles"]``). Which joint move brings the fingertip
-    nearer depends on where the joints are, not only on the fingertip and the target; in
-    ``sim`` the TD loss finds the links by itself, behind an appearance randomisation it
-    may not."""
+    absolute angle)."""
     pretrain_episodes: int = 0
-    """Supervised start (needs ``aux_weight``; 0: off). Before the first RL step,
-    ``reach train`` renders this many episodes of uniform random actions in the training
-    domain (``pretrain_frames`` frames each; under the randomized domains each episode is a
-    new appearance) and fits the encoder and the auxiliary head to their labels for
-    ``pretrain_updates`` batches; the Q head, the target and the averaged nets then start
-    from that encoder. A tenth of the episodes is held out and its localization error
-    logged (``pretrain/*`` in metrics.jsonl at step 0). Why: behind the ``randomized``
-    appearance the encoder learnt by RL fits the rooms in its replay and does not find the
-    target in new ones; fitted on the labels of 3,000 rooms it places the fingertip and the
-    target about 0.07 m off in unseen ones (BENCHMARKS.md, "Supervised start"), and the
-    ``randomized`` arm gets to 24-40% within 300k steps, where it needed 705k for 22%
-    without it."""
+    """Supervised start (needs ``aux_weight``; 0: off): before the first RL step, render this
+    many episodes of random actions in the training domain and fit the encoder and the
+    auxiliary head to their labels; a tenth is held out and its error logged (``pretrain/*``)."""
     pretrain_frames: int = 15
-    """Frames per pretraining episode (at most; an episode may end sooner)."""
+    """Frames per pretraining episode (at most)."""
     pretrain_updates: int = 6000
-    """Batches (of ``batch_size``) of the pretraining fit."""
+    """Batches of the pretraining fit."""
     pretrain_lr: float = 5e-4
-    """Adam step size of the pretraining fit (its own optimiser; the RL one starts fresh)."""
+    """Adam step size of the pretraining fit (its own optimiser)."""
     freeze_encoder: bool = False
-    """Keep the encoder's weights fixed during RL (the Q and auxiliary heads still learn);
-    with ``pretrain_episodes``, the encoder stays as fitted, so the policy keeps what it
-    learnt from the pretraining rooms instead of drifting to fit the rooms in its replay."""
-    ema_tau: float = 2e-4
-    """Greedy policy from a Polyak average of the online weights (0: off, the online
-    weights). After the n-th update ``ema = (1 - w) * ema + w * online`` with
-    ``w = max(ema_tau, 1 / n)``: a plain mean of every update so far until ``1 / n`` falls to
-    ``ema_tau``, an exponential average of about the last ``2 / ema_tau`` updates after that
-    (10,000 at the default: 40k env steps at ``train_freq`` 4). Only ``act(eval_mode=True)``
-    uses it (periodic evaluations, ``reach eval``, ``reach record``); exploration and the
-    TD targets use the online and target nets, so a seeded run trains the same with or
-    without it. Why: the greedy policy of one set of weights churns from checkpoint to
-    checkpoint (in-training evaluations of 86, 82 and 74% in a row on ``reach-3dof``
-    pixels). On ``sim`` pixels (3 seeds, 20 minutes) the averaged weights scored 97, 98 and
-    93% where the online weights of the same checkpoints scored 95, 95 and 83%
-    (BENCHMARKS.md, "Averaged weights")."""
+    """Keep the encoder's weights fixed during RL (the heads still learn)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
-        if not self.learning_rate > 0:
-            raise ValueError(f"dqn.learning_rate: must be positive, got {self.learning_rate}")
+        self.validate_shared("dqn")
         if not 0 < self.lr_end_factor <= 1:
             raise ValueError(f"dqn.lr_end_factor: in (0, 1], got {self.lr_end_factor}")
-        if not 0 <= self.gamma <= 1:
-            raise ValueError(f"dqn.gamma: in [0, 1], got {self.gamma}")
-        for name in (
-            "batch_size",
-            "buffer_size",
-            "train_freq",
-            "gradient_steps",
-            "n_step",
-            "target_update_interval",
-            "hidden",
-        ):
+        for name in ("gradient_steps", "target_update_interval", "pretrain_frames", "pretrain_updates"):
             if getattr(self, name) < 1:
                 raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
-        check_image_encoder(self.encoder, "dqn.encoder")
         if self.feature_dim < 0:
             raise ValueError(f"dqn.feature_dim: must be >= 0 (0: no trunk), got {self.feature_dim}")
-        if self.shift_pad < 0:
-            raise ValueError(f"dqn.shift_pad: must be >= 0, got {self.shift_pad}")
-        if self.learning_starts < 0:
-            raise ValueError(f"dqn.learning_starts: must be >= 0, got {self.learning_starts}")
-        if self.batch_size > self.buffer_size:
-            raise ValueError(
-                f"dqn.batch_size {self.batch_size} is larger than dqn.buffer_size {self.buffer_size}"
-            )
-        if not 0 < self.tau <= 1:
-            raise ValueError(f"dqn.tau: in (0, 1], got {self.tau}")
-        if not 0 <= self.ema_tau < 1:
-            raise ValueError(f"dqn.ema_tau: in [0, 1) (0: off), got {self.ema_tau}")
         if not 0 <= self.munchausen_alpha < 1:
             raise ValueError(f"dqn.munchausen_alpha: in [0, 1), got {self.munchausen_alpha}")
         if not self.munchausen_tau > 0:
@@ -219,8 +95,6 @@ class DQNConfig:
         for name in ("eps_start", "eps_end", "eps_fraction"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"dqn.{name}: in [0, 1], got {getattr(self, name)}")
-        if not self.aux_weight >= 0:
-            raise ValueError(f"dqn.aux_weight: must be >= 0 (0: off), got {self.aux_weight}")
         if self.aux_links and not self.aux_weight > 0:
             raise ValueError(
                 "dqn.aux_links: adds labels to the auxiliary loss, which is off (dqn.aux_weight 0)"
@@ -233,42 +107,35 @@ class DQNConfig:
             raise ValueError(
                 "dqn.pretrain_episodes: fits the auxiliary head's labels, which are off (dqn.aux_weight 0)"
             )
-        for name in ("pretrain_frames", "pretrain_updates"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
         if not self.pretrain_lr > 0:
             raise ValueError(f"dqn.pretrain_lr: must be positive, got {self.pretrain_lr}")
 
+    def aux_dim(self, n_joints: int) -> int:
+        """Width of this configuration's auxiliary labels for an arm of ``n_joints``."""
+        return aux_dim(self.aux_weight, self.aux_links, n_joints)
+
 
 class QNetwork(nn.Module):
-    """Encoder plus a (dueling) head over the discrete actions."""
+    """Encoder plus a (dueling) head over the discrete actions, and the auxiliary head."""
 
-    def __init__(
-        self,
-        obs_space: gym.spaces.Space,
-        n_actions: int,
-        hidden: int,
-        dueling: bool,
-        channels: tuple[int, int, int],
-        feature_dim: int,
-        encoder: str,
-        aux_dim: int = 0,
-        input_norm: bool = False,
-    ) -> None:
+    def __init__(self, obs_space: gym.spaces.Space, n_actions: int, cfg: DQNConfig, aux_dim: int = 0) -> None:
         super().__init__()
-        self.encoder = make_encoder(obs_space, channels, encoder, input_norm)
+        self.encoder = cfg.make_encoder(obs_space)
         d = self.encoder.out_dim
         self.trunk = nn.Identity()
-        if feature_dim > 0:
-            self.trunk = nn.Sequential(nn.Linear(d, feature_dim), nn.LayerNorm(feature_dim), nn.Tanh())
-            d = feature_dim
-        self.dueling = dueling
+        if cfg.feature_dim > 0:
+            self.trunk = nn.Sequential(
+                nn.Linear(d, cfg.feature_dim), nn.LayerNorm(cfg.feature_dim), nn.Tanh()
+            )
+            d = cfg.feature_dim
+        hidden = cfg.hidden
         self.advantage = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
-        self.value = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, 1)) if dueling else None
-        self.aux = None  # the auxiliary localization head, on the encoder's features
-        if aux_dim:
-            e = self.encoder.out_dim
-            self.aux = nn.Sequential(nn.Linear(e, hidden), nn.ReLU(), nn.Linear(hidden, aux_dim))
+        self.value = (
+            nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, 1)) if cfg.dueling else None
+        )
+        # the auxiliary localization head, on the encoder's features; built last, so that a
+        # run without it initialises the same weights
+        self.aux = aux_head(self.encoder.out_dim, hidden, aux_dim) if aux_dim else None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Q-values ``(B, n_actions)``."""
@@ -313,21 +180,11 @@ class DQN:
         torch.manual_seed(seed)
         self.images = is_image_space(obs_space)
         if cfg.aux_weight > 0 and not self.images:
-            raise ValueError(AUX_NEEDS_IMAGES)
+            raise ValueError(needs_images("dqn"))
         if cfg.input_norm and not self.images:
             raise ValueError("dqn.input_norm: standardizes images; this env observes vectors")
-        self.aux_dim = aux_dim(cfg, n_joints)
-        self.q = QNetwork(
-            obs_space,
-            self.n_actions,
-            cfg.hidden,
-            cfg.dueling,
-            cfg.channels,
-            cfg.feature_dim,
-            cfg.encoder,
-            self.aux_dim,
-            cfg.input_norm,
-        ).to(device)
+        self.aux_dim = cfg.aux_dim(n_joints)
+        self.q = QNetwork(obs_space, self.n_actions, cfg, self.aux_dim).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         # The averaged weights that the greedy policy acts with (``ema_tau``), else the online net.
         self.q_ema = copy.deepcopy(self.q).requires_grad_(False) if cfg.ema_tau > 0 else None
@@ -366,7 +223,7 @@ class DQN:
         return net(torch.as_tensor(obs, device=self.device)).argmax(dim=1).cpu().numpy().astype(np.int64)
 
     def update(self, batch: Batch) -> dict[str, float]:
-        """One gradient step on an n-step batch; returns the loss and value statistics."""
+        """One gradient step on an n-step batch: the TD target, the losses, the step."""
         dev = self.device
         obs = torch.as_tensor(batch.obs, device=dev)
         next_obs = torch.as_tensor(batch.next_obs, device=dev)
@@ -374,22 +231,35 @@ class DQN:
             obs = random_shift_hwc(obs, self.cfg.shift_pad, self.torch_gen)
             next_obs = random_shift_hwc(next_obs, self.cfg.shift_pad, self.torch_gen)
         action = torch.as_tensor(batch.action, device=dev).long()
-        reward = torch.as_tensor(batch.reward, device=dev)
-        discount = torch.as_tensor(batch.discount, device=dev)
-        with torch.no_grad():
-            if self.cfg.munchausen_alpha > 0:
-                # One target-net pass over both halves: per-sample results are the same as two
-                # passes (checked byte for byte on CPU) at about half the cost of two small ones.
-                q_obs_target, next_q_target = self.q_target(torch.cat([obs, next_obs])).split(len(obs))
-                target = self._munchausen_target(q_obs_target, action, reward, discount, next_q_target)
-            else:
-                next_q_target = self.q_target(next_obs)
-                if self.cfg.double:
-                    best = self.q(next_obs).argmax(dim=1, keepdim=True)
-                    next_v = next_q_target.gather(1, best).squeeze(1)
-                else:
-                    next_v = next_q_target.max(dim=1).values
-                target = reward + discount * next_v
+        target = self._td_target(obs, next_obs, action, batch)
+        loss, stats = self._losses(obs, action, target, batch)
+        stats["grad_norm"] = self._step(loss)
+        return stats
+
+    @torch.no_grad()
+    def _td_target(
+        self, obs: torch.Tensor, next_obs: torch.Tensor, action: torch.Tensor, batch: Batch
+    ) -> torch.Tensor:
+        """The n-step target of each transition: Munchausen's, or double DQN's."""
+        reward = torch.as_tensor(batch.reward, device=self.device)
+        discount = torch.as_tensor(batch.discount, device=self.device)
+        if self.cfg.munchausen_alpha > 0:
+            # One target-net pass over both halves: per-sample results are the same as two
+            # passes, at about half the cost of two small ones.
+            q_obs_target, next_q_target = self.q_target(torch.cat([obs, next_obs])).split(len(obs))
+            return self._munchausen_target(q_obs_target, action, reward, discount, next_q_target)
+        next_q_target = self.q_target(next_obs)
+        if self.cfg.double:
+            best = self.q(next_obs).argmax(dim=1, keepdim=True)
+            next_v = next_q_target.gather(1, best).squeeze(1)
+        else:
+            next_v = next_q_target.max(dim=1).values
+        return reward + discount * next_v
+
+    def _losses(
+        self, obs: torch.Tensor, action: torch.Tensor, target: torch.Tensor, batch: Batch
+    ) -> tuple[torch.Tensor, dict[str, float]]:
+        """The Huber TD loss plus the weighted auxiliary loss, and their statistics."""
         if self.cfg.freeze_encoder:
             with torch.no_grad():
                 features = self.q.encoder(obs)
@@ -397,13 +267,16 @@ class DQN:
             features = self.q.encoder(obs)
         q = self.q.head(features).gather(1, action[:, None]).squeeze(1)
         td_loss = loss = F.smooth_l1_loss(q, target)
-        stats = {}
+        stats = {"loss": float(td_loss.detach()), "q_mean": float(q.detach().mean())}
         if self.aux_dim:
-            if batch.aux is None:
-                raise ValueError("dqn.aux_weight > 0 needs batches with labels (a replay with aux_dim)")
-            aux_loss = F.mse_loss(self.q.aux(features), torch.as_tensor(batch.aux, device=dev))
-            loss = loss + self.cfg.aux_weight * aux_loss
-            stats["aux_mse"] = float(aux_loss.detach())
+            extra = aux_loss(self.q.aux, features, batch.aux, "dqn")
+            loss = loss + self.cfg.aux_weight * extra
+            stats["aux_mse"] = float(extra.detach())
+        return loss, stats
+
+    def _step(self, loss: torch.Tensor) -> float:
+        """Backward, clip, the optimiser step, then the target and averaged weights; returns
+        the gradient norm before clipping."""
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         grad_norm = nn.utils.clip_grad_norm_(self.q.parameters(), self.cfg.max_grad_norm)
@@ -420,12 +293,7 @@ class DQN:
             self._last_target_step = self.step
         if self.q_ema is not None:
             update_average(self.q_ema, self.q, self.cfg.ema_tau, self.updates)
-        return {
-            "loss": float(td_loss.detach()),
-            "q_mean": float(q.detach().mean()),
-            "grad_norm": float(grad_norm),
-            **stats,
-        }
+        return float(grad_norm)
 
     def _munchausen_target(
         self,

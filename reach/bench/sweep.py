@@ -12,7 +12,6 @@ times and reports medians, the machine being noisy.
 from __future__ import annotations
 
 import dataclasses
-import os
 import statistics
 import tempfile
 import time
@@ -20,6 +19,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from reach.bench.common import machine, median_of_rounds
+from reach.cores import machine_cores
 from reach.io import atomic_write_json
 from reach.sweep import Resources, SweepConfig, load_sweep, run_sweep, run_trial, trials
 
@@ -77,7 +77,7 @@ def run(cfg: BenchSweepConfig) -> dict[str, object]:
         sweep_file.write_text(GRID_TOML.format(task=cfg.task, steps=cfg.steps, episodes=cfg.episodes))
         spec = load_sweep(sweep_file)
         grid = trials(spec)
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        cores = machine_cores()
         specs = {
             "sequential": dataclasses.replace(spec, resources=Resources(cpus=float(cores))),
             "sequential_same_resources": spec,

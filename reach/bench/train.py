@@ -17,7 +17,8 @@ from reach.agents.replay import ReplayBuffer
 from reach.bench.common import machine, median_of_rounds
 from reach.io import atomic_write_json
 from reach.sim import get_task
-from reach.train import TrainConfig, train
+from reach.training.config import TrainConfig
+from reach.training.loop import train
 
 
 @dataclass(frozen=True)

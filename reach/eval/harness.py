@@ -8,7 +8,6 @@ reduction order changes an argmax), and records are gathered in seed order.
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -16,15 +15,18 @@ from itertools import combinations
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import tyro
 from tqdm import tqdm
 
-from reach.checkpoint import load_checkpoint
-from reach.eval.stats import paired_records, wilson_interval
+from reach.eval.policy import PerceptionProbe, check_policy, policy_for
+from reach.eval.rollout import arm_record, rollout
+from reach.eval.stats import mean_interval, paired_records, wilson_interval
 from reach.io import atomic_write_json
-from reach.train import env_kwargs_from
+from reach.training.checkpoint import CheckpointError, load_checkpoint
+from reach.training.config import env_kwargs_from
+from reach.training.rundir import RunDir, migrate
+from reach.vision.unseen import UNSEEN, UNSEEN_GROUP
 
 CHUNK = 10
 """Episodes per work unit."""
@@ -49,6 +51,9 @@ class EvalConfig:
     """Checkpoint file (default: RUN/checkpoints/latest.pt)."""
     workers: int = 1
     """Worker processes."""
+    policy: str | None = None
+    """Which of the run's policies: a transfer run offers student (its default), modular and
+    modular-readings; an RL run its greedy policy."""
     progress: bool = True
     """Show a progress bar."""
 
@@ -59,78 +64,44 @@ def episode_seeds(seed: int, episodes: int) -> list[int]:
 
 
 def load_run(run: Path, checkpoint: Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    config_path = run / "config.json"
-    if not config_path.is_file():
-        raise FileNotFoundError(f"{run} is not a run directory (no config.json)")
-    try:
-        config = json.loads(config_path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{config_path} is not valid JSON: {exc}") from exc
-    return config, load_checkpoint(checkpoint)
-
-
-_AGENTS: dict[str, Any] = {}
-
-
-def agent_for(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) -> Any:
-    key = f"{run}|{checkpoint}"
-    if key not in _AGENTS:
-        import torch
-
-        from reach.agents.ddpg import DDPGConfig
-        from reach.agents.dqn import DQNConfig
-        from reach.train import build_agent, saved_agent_values
-
-        torch.set_num_threads(1)
-        state = load_checkpoint(Path(checkpoint))
-        name = config["agent"]
-        values = {
-            k: tuple(v) if isinstance(v, list) else v for k, v in saved_agent_values(config, name).items()
-        }
-        cfg_cls = DQNConfig if name == "dqn" else DDPGConfig
-        agent = build_agent(
-            cfg_cls(**values),
-            config["task"],
-            env.observation_space,
-            env.action_space,
-            config["steps"],
-            torch.device("cpu"),
-            0,
-        )
-        agent.load_state_dict(state["agent_state"])
-        _AGENTS[key] = agent
-    return _AGENTS[key]
+    """A run's (migrated) configuration and the checkpoint to evaluate, refused clearly: a
+    checkpoint of another run must share its task, agent, observations and network."""
+    config = RunDir(run).read_config()
+    state = load_checkpoint(checkpoint)
+    saved = migrate(state["config"], checkpoint) if isinstance(state.get("config"), dict) else {}
+    keys = ("task", "agent", "obs_mode", "image_size", "frame_stack")
+    diffs = [f"{k} {saved.get(k)!r}, run {config.get(k)!r}" for k in keys if saved.get(k) != config.get(k)]
+    agent = config.get("agent")
+    if not diffs and saved.get(agent) != config.get(agent):
+        diffs = [f"other {agent} hyperparameters"]
+    if diffs:
+        raise CheckpointError(f"checkpoint {checkpoint} is not of run {run}: {'; '.join(diffs)}")
+    return config, state
 
 
 def run_chunk(
-    run: str, checkpoint: str, config: dict[str, Any], domain: str, seeds: list[int]
+    run: str,
+    checkpoint: str,
+    config: dict[str, Any],
+    domain: str,
+    seeds: list[int],
+    policy: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Greedy episodes of one domain on the given seeds (runs in a worker)."""
+    """Greedy episodes of one domain on the given seeds (runs in a worker); a policy with a
+    state estimate adds its per-episode perception errors (``perception``)."""
     import reach  # noqa: F401  (GL backend and env registration in a spawned worker)
     from reach.sim import make_env
 
     env = make_env(config["task"], **env_kwargs_from(config, domain))
-    agent = agent_for(run, checkpoint, config, env)
-    records = []
-    for episode_seed in seeds:
-        obs, info = env.reset(seed=episode_seed)
-        total, steps, done = 0.0, 0, False
-        while not done:
-            obs, reward, terminated, truncated, info = env.step(agent.act(obs[None], eval_mode=True)[0])
-            total += float(reward)
-            steps += 1
-            done = terminated or truncated
-        records.append(
-            {
-                "episode_seed": episode_seed,
-                "success": bool(info["success"]),
-                "final_distance": float(info["distance"]),
-                "steps": steps,
-                "return": total,
-            }
-        )
-    env.close()
-    return records
+    try:
+        probe = PerceptionProbe(env, policy_for(run, checkpoint, config, env, policy))
+        records = [arm_record(e) for e in rollout(env, probe, seeds, on_step=probe.on_step)]
+        for record, errors in zip(records, probe.episode_means(), strict=True):
+            if errors:
+                record["perception"] = errors
+        return records
+    finally:
+        env.close()
 
 
 def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
@@ -146,8 +117,23 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
         "steps_mean": float(np.mean([r["steps"] for r in records])),
         "steps_to_success_mean": float(np.mean(to_success)) if to_success else None,
         "return_mean": float(np.mean([r["return"] for r in records])),
+        **perception_summary(records),
         "per_episode": records,
     }
+
+
+def perception_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """The mean perception errors of a domain's episodes, with their 95% intervals across
+    episodes (``{}`` when the policy makes no state estimate)."""
+    scored = [r["perception"] for r in records if r.get("perception")]
+    if not scored:
+        return {}
+    out = {}
+    for key in scored[0]:
+        values = np.array([p[key] for p in scored])
+        out[key] = float(values.mean())
+        out[f"{key}_ci95"] = list(mean_interval(values))
+    return {"perception": out}
 
 
 def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
@@ -161,11 +147,12 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     domains = domain_list(cfg.domains)
     if len(set(domains)) != len(domains):
         raise ValueError(f"domains: each domain once, got {', '.join(domains)}")
-    checkpoint = cfg.checkpoint or cfg.run / "checkpoints" / "latest.pt"
+    checkpoint = cfg.checkpoint or RunDir(cfg.run).latest
     config, state = load_run(cfg.run, checkpoint)
     seeds = episode_seeds(cfg.seed, cfg.episodes)
     units = [(d, seeds[i : i + CHUNK]) for d in domains for i in range(0, len(seeds), CHUNK)]
-    args = [(str(cfg.run), str(checkpoint), config, d, s) for d, s in units]
+    policy = check_policy(config, cfg.policy)
+    args = [(str(cfg.run), str(checkpoint), config, d, s, policy) for d, s in units]
     bar = tqdm(total=len(units) * CHUNK, desc="eval", unit="ep", disable=not cfg.progress)
     results: list[list[dict[str, Any]]] = []
     if cfg.workers == 1:
@@ -186,14 +173,27 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         "run": str(cfg.run),
         "checkpoint": str(checkpoint),
         "checkpoint_step": int(state["step"]),
+        "policy": policy,
         "seed": cfg.seed,
         "episodes": cfg.episodes,
         "domains": {d: summarize(r) for d, r in per_domain.items()},
         "paired": {
             f"{a} - {b}": paired_records(per_domain[a], per_domain[b], cfg.seed)
             for a, b in combinations(domains, 2)
+            if not (a in UNSEEN and b in UNSEEN)  # rooms of one group are compared to the rest only
         },
     }
+    rooms = [d for d in domains if d in UNSEEN]
+    if rooms:
+        rates = [out["domains"][d]["success_rate"] for d in rooms]
+        lo, hi = mean_interval(np.array(rates))
+        out["groups"] = {
+            UNSEEN_GROUP: {
+                "rooms": len(rooms),
+                "success_mean": float(np.mean(rates)),
+                "ci95": [max(0.0, lo), min(1.0, hi)],
+            }
+        }
     atomic_write_json(cfg.out, out)
     width = max(24, *map(len, domains))
     for d, entry in out["domains"].items():
@@ -202,13 +202,18 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
             f"  {d:<{width}} success {entry['success_rate']:6.1%} [{lo:.1%}, {hi:.1%}]  "
             f"final distance {entry['final_distance_mean']:.3f} m  steps {entry['steps_mean']:.1f}"
         )
+    for name, group in out.get("groups", {}).items():
+        lo, hi = group["ci95"]
+        label = f"{name} ({group['rooms']} rooms)"
+        print(
+            f"  {label:<{width}} mean success {group['success_mean']:.1%} [{lo:.1%}, {hi:.1%}] across rooms"
+        )
     print(f"wrote {cfg.out}")
     return out
 
 
 __all__ = [
     "EvalConfig",
-    "agent_for",
     "episode_seeds",
     "evaluate_run",
     "load_run",

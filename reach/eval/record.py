@@ -20,9 +20,12 @@ import rerun.blueprint as rrb
 import tyro
 from tqdm import tqdm
 
-from reach.eval.harness import agent_for, episode_seeds, load_run
+from reach.eval.harness import episode_seeds, load_run
+from reach.eval.policy import policy_for
+from reach.eval.rollout import rollout
 from reach.recording import recording
-from reach.train import env_kwargs_from
+from reach.training.config import env_kwargs_from
+from reach.training.rundir import RunDir
 from reach.vision.domains import ReadingsRenderer, check_domain
 
 JPEG_QUALITY = 75
@@ -46,6 +49,8 @@ class RecordConfig:
     """Checkpoint file (default: RUN/checkpoints/latest.pt)."""
     episode_seeds: tuple[int, ...] = ()
     """Record exactly these episode seeds instead (e.g. the worst ones of an eval JSON)."""
+    policy: str | None = None
+    """Which of the run's policies (as ``reach eval --policy``; default: the run's own)."""
 
 
 def blueprint(readings: bool) -> rrb.Blueprint:
@@ -102,30 +107,34 @@ def record_run(cfg: RecordConfig) -> Path:
     if cfg.out.suffix != ".rrd":
         raise ValueError(f"out: expected a .rrd path, got {cfg.out}")
     check_domain(cfg.domain)
-    checkpoint = cfg.checkpoint or cfg.run / "checkpoints" / "latest.pt"
+    checkpoint = cfg.checkpoint or RunDir(cfg.run).latest
     config, _ = load_run(cfg.run, checkpoint)
     seeds = list(cfg.episode_seeds) or episode_seeds(cfg.seed, cfg.episodes)
     env = make_env(config["task"], **env_kwargs_from(config, cfg.domain))
-    agent = agent_for(str(cfg.run), str(checkpoint), config, env)
+    act = policy_for(str(cfg.run), str(checkpoint), config, env, cfg.policy)
     readings = cfg.domain.startswith("readings:")
     with recording(cfg.out, "reach-record") as rec:
         rec.send_blueprint(blueprint(readings))
         for episode, seed in enumerate(tqdm(seeds, desc="record", unit="ep")):
-            obs, info = env.reset(seed=seed)
-            rec.set_time("episode", sequence=episode)
-            rec.set_time("step", sequence=0)
-            rec.log("episode/seed", rr.TextDocument(f"episode {episode}: seed {seed}, domain {cfg.domain}"))
-            _log_step(rec, env, obs, info, {})
-            done, step = False, 0
-            while not done:
-                action = agent.act(obs[None], eval_mode=True)[0]
-                obs, reward, terminated, truncated, info = env.step(action)
-                step += 1
+
+            def log(
+                _: int, step: int, obs: Any, info: dict[str, Any], action: Any, reward: float | None
+            ) -> None:
+                rec.set_time("episode", sequence=episode)  # noqa: B023  (called within this episode)
                 rec.set_time("step", sequence=step)
-                actions = np.atleast_1d(action)
-                extra = {"metrics/reward": reward, **{f"state/action/{i}": a for i, a in enumerate(actions)}}
+                extra: dict[str, Any] = {}
+                if step == 0:
+                    text = f"episode {episode}: seed {seed}, domain {cfg.domain}"  # noqa: B023
+                    rec.log("episode/seed", rr.TextDocument(text))
+                else:
+                    actions = np.atleast_1d(action)
+                    extra = {
+                        "metrics/reward": reward,
+                        **{f"state/action/{i}": a for i, a in enumerate(actions)},
+                    }
                 _log_step(rec, env, obs, info, extra)
-                done = terminated or truncated
+
+            rollout(env, act, [seed], on_step=log)
     env.close()
     print(f"wrote {cfg.out} ({len(seeds)} episodes)")
     return cfg.out

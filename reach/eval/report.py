@@ -21,7 +21,10 @@ from typing import Any
 import numpy as np
 import tyro
 
+from reach.eval.stats import mean_interval
 from reach.io import atomic_write_bytes, atomic_write_text
+from reach.training.rundir import RunDir
+from reach.vision.unseen import UNSEEN
 
 WORST = 3
 
@@ -66,20 +69,11 @@ def _check_eval(path: Path, data: dict[str, Any]) -> None:
 
 
 def _run_config(run: Path) -> dict[str, Any] | None:
-    path = run / "config.json"
-    return _read_json(path) if path.is_file() else None
+    return RunDir(run).read_config() if RunDir(run).config.is_file() else None
 
 
 def _metrics(run: Path) -> list[dict[str, Any]]:
-    path = run / "metrics.jsonl"
-    out = []
-    if path.is_file():
-        for line in path.read_text(encoding="utf-8").splitlines():
-            try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return out
+    return RunDir(run).read_metrics()
 
 
 def collect(inputs: tuple[Path, ...]) -> tuple[list[tuple[Path, dict]], list[tuple[Path, dict]]]:
@@ -117,7 +111,7 @@ def seed_groups(evals: list[tuple[Path, dict]]) -> dict[tuple[str, str, str], di
     groups: dict[tuple[str, str, str], dict[str, dict[int, float]]] = {}
     for _, data in evals:
         config = _run_config(Path(data["run"])) or {}
-        key = (str(config.get("agent", "?")), str(config.get("task", "?")), str(config.get("domain", "?")))
+        key = (_agent_label(config, data), str(config.get("task", "?")), str(config.get("domain", "?")))
         seed = int(config.get("seed", -1))
         for domain, entry in data["domains"].items():
             groups.setdefault(key, {}).setdefault(domain, {})[seed] = entry["success_rate"]
@@ -132,8 +126,8 @@ def across_seeds(rates: list[float]) -> dict[str, Any]:
     x = np.asarray(rates, dtype=np.float64)
     out: dict[str, Any] = {"n": int(x.size), "mean": float(x.mean()), "ci95": None, "iqm": None}
     if x.size >= 2:
-        half = float(stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
-        out["ci95"] = [max(0.0, out["mean"] - half), min(1.0, out["mean"] + half)]
+        lo, hi = mean_interval(x)
+        out["ci95"] = [max(0.0, lo), min(1.0, hi)]
     if x.size >= 4:
         out["iqm"] = float(stats.trim_mean(x, 0.25))
     return out
@@ -174,11 +168,51 @@ def _seed_table(evals: list[tuple[Path, dict]]) -> list[str]:
     return lines
 
 
+def _agent_label(config: dict[str, Any], data: dict[str, Any]) -> str:
+    """The agent, with the policy scored when the run has several (``transfer/modular``)."""
+    agent = str(config.get("agent", "?"))
+    policy = data.get("policy")
+    return f"{agent}/{policy}" if policy and policy != "greedy" else agent
+
+
 def _row_label(data: dict[str, Any]) -> str:
     config = _run_config(Path(data["run"])) or {}
-    # eval JSONs written since 2026-12-17 name the step of the checkpoint they scored
+    # an eval JSON may predate checkpoint_step
     step = f", step {data['checkpoint_step']:,}" if "checkpoint_step" in data else ""
-    return f"{config.get('agent', '?')} on {config.get('domain', '?')} (seed {config.get('seed', '?')}{step})"
+    agent = _agent_label(config, data)
+    return f"{agent} on {config.get('domain', '?')} (seed {config.get('seed', '?')}{step})"
+
+
+def perception_table(evals: list[tuple[Path, dict]]) -> list[str]:
+    """Markdown: each policy's perception error per evaluation domain (fingertip and target,
+    centimetres and pixels of the observation), for the evals that measured one."""
+    measured = [(p, d) for p, d in evals if any("perception" in e for e in d["domains"].values())]
+    if not measured:
+        return []
+    columns: list[str] = []
+    for _, data in measured:
+        columns += [d for d, e in data["domains"].items() if "perception" in e and d not in columns]
+    lines = [
+        "## Perception error",
+        "",
+        "Mean error of the state estimate along the evaluation episodes: fingertip / target, in "
+        "centimetres and in pixels of the observation.",
+        "",
+        "| policy | " + " | ".join(f"`{c}`" for c in columns) + " |",
+        "|---|" + "---:|" * len(columns),
+    ]
+    for _, data in measured:
+        cells = []
+        for col in columns:
+            e = data["domains"].get(col, {}).get("perception")
+            cells.append(
+                ""
+                if e is None
+                else f"{100 * e['fingertip_m']:.1f} / {100 * e['target_m']:.1f} cm, "
+                f"{e['fingertip_px']:.2f} / {e['target_px']:.2f} px"
+            )
+        lines.append(f"| {_row_label(data)} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def _png(fig: Any) -> bytes:
@@ -190,20 +224,30 @@ def _png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
+def _columns(data: dict[str, Any]) -> dict[str, tuple[float, list[float]]]:
+    """An eval's columns: each domain's success and interval, with a group of rooms (the
+    unseen test rooms) as one column, its mean over rooms and the interval across rooms."""
+    grouped = {d for d in data["domains"] if d in UNSEEN} if "groups" in data else set()
+    out = {d: (e["success_rate"], e["ci95"]) for d, e in data["domains"].items() if d not in grouped}
+    for name, group in data.get("groups", {}).items():
+        out[f"{name} ({group['rooms']} rooms)"] = (group["success_mean"], group["ci95"])
+    return out
+
+
 def _matrix(evals: list[tuple[Path, dict]]) -> tuple[list[str], list[str], np.ndarray, list[list[str]]]:
     columns: list[str] = []
-    for _, data in evals:
-        columns += [d for d in data["domains"] if d not in columns]
+    per_eval = [_columns(data) for _, data in evals]
+    for cols in per_eval:
+        columns += [d for d in cols if d not in columns]
     rows = [_row_label(data) for _, data in evals]
     values = np.full((len(rows), len(columns)), np.nan)
     cells = [["" for _ in columns] for _ in rows]
-    for i, (_, data) in enumerate(evals):
+    for i, cols in enumerate(per_eval):
         for j, col in enumerate(columns):
-            entry = data["domains"].get(col)
-            if entry is not None:
-                lo, hi = entry["ci95"]
-                values[i, j] = entry["success_rate"]
-                cells[i][j] = f"{entry['success_rate']:.0%} [{lo:.0%}, {hi:.0%}]"
+            if col in cols:
+                rate, (lo, hi) = cols[col]
+                values[i, j] = rate
+                cells[i][j] = f"{rate:.0%} [{lo:.0%}, {hi:.0%}]"
     return rows, columns, values, cells
 
 
@@ -310,6 +354,7 @@ def markdown(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]], figs
             f"| {r} | " + " | ".join(c or "-" for c in row) + " |" for r, row in zip(rows, cells, strict=True)
         ]
         lines += ["", "![transfer matrix](transfer_matrix.png)", ""]
+        lines += perception_table(evals)
         for path, ev in evals:
             for pair, diff in ev.get("paired", {}).items():
                 lo, hi = diff["success_rate"]["ci95"]

@@ -6,7 +6,15 @@
    failure on real images and its fix.
 2. The same agent trained on ``randomized`` (domain randomisation); evaluated on ``randomized``,
    ``sim``, ``realistic``, ``dim-room`` and ``moved-camera``.
-3. The report over every evaluation, and recordings of the worst realistic episodes.
+3. The sim-to-real pipeline (``--agent transfer``: a teacher that sees the state, a
+   perception network, a student distilled by DAgger) trained on ``randomized-broad``, a
+   training distribution defined without any evaluation room; its distilled student, its
+   modular policy (perception and the teacher) and the modular policy with the joint
+   angles from the arm's readings (only the target from the image) are each evaluated on
+   their own rooms, ``sim``, ``realistic``, ``dim-room``, ``moved-camera`` and the unseen
+   test rooms.
+4. The report over every evaluation (the transfer matrix, the perception errors), and
+   recordings of the worst realistic episodes.
 
 Every training run is a normal run directory: a study that is interrupted and started
 again resumes unfinished runs and reuses finished ones and their evaluations.
@@ -14,6 +22,7 @@ again resumes unfinished runs and reuses finished ones and their evaluations.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,22 +30,28 @@ from typing import Literal
 
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
-from reach.checkpoint import CheckpointError, load_checkpoint
+from reach.agents.transfer import POLICIES, TransferConfig
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
 from reach.eval.report import ReportConfig, read_eval, worst_episodes, write_report
-from reach.train import RunDir, TrainConfig, resume_state, train
+from reach.training.checkpoint import CheckpointError
+from reach.training.config import TrainConfig
+from reach.training.loop import train
+from reach.training.resume import is_finished, resume_state
+from reach.training.rundir import RunDir
 from reach.vision.domains import domain_list
 
 SYNTHETIC_EVAL = ("synthetic", "sim", "realistic", "readings:realistic")
 RANDOMIZED_EVAL = ("randomized", "sim", "realistic", "dim-room", "moved-camera")
-"""What each arm is evaluated on; the randomized arm's own domain comes first."""
+TRANSFER_EVAL = ("sim", "realistic", "dim-room", "moved-camera", "unseen")
+"""What each arm is evaluated on; the randomized and transfer arms' own domains come first."""
 
 
 @dataclass(frozen=True)
 class StudyConfig:
-    """Train DQN (or DDPG) on synthetic and on randomized images, evaluate both across
-    domains on the same episode seeds, and write the report and worst-episode recordings."""
+    """Train DQN (or DDPG) on synthetic and on randomized images and the sim-to-real pipeline
+    on randomized-broad, evaluate every arm across domains on the same episode seeds, and
+    write the report and worst-episode recordings."""
 
     out: Path
     """Study folder (run directories, eval JSONs, report/, recordings)."""
@@ -64,6 +79,10 @@ class StudyConfig:
     """DQN hyperparameters of every run (``--agent dqn``)."""
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
     """DDPG hyperparameters of every run (``--agent ddpg``)."""
+    transfer_domain: str = "randomized-broad"
+    """What the sim-to-real arm trains on (empty: no such arm)."""
+    transfer: TransferConfig = field(default_factory=TransferConfig)
+    """The sim-to-real arm's hyperparameters (its actions follow --agent: discrete for dqn)."""
 
 
 def _stale_eval(path: Path, run: Path, seed: int, episodes: int, domains: str) -> str | None:
@@ -76,7 +95,7 @@ def _stale_eval(path: Path, run: Path, seed: int, episodes: int, domains: str) -
         data = read_eval(path)
     except ValueError:
         return f" (again: {path.name} is not a readable eval JSON)"
-    step = int(load_checkpoint(RunDir(run).latest)["step"])
+    step = RunDir(run).latest_step()
     wanted = {"seed": seed, "episodes": episodes, "domains": domain_list(domains), "checkpoint_step": step}
     found = {**data, "domains": list(data["domains"])}
     diffs = [f"{k} {found.get(k)!r}, now {v!r}" for k, v in wanted.items() if found.get(k) != v]
@@ -92,13 +111,17 @@ def run_study(cfg: StudyConfig) -> list[Path]:
         "synthetic": ("synthetic", ",".join(SYNTHETIC_EVAL)),
         "randomized": (cfg.randomized_domain, ",".join(randomized_eval)),
     }
+    if cfg.transfer_domain:
+        arms["transfer"] = (cfg.transfer_domain, ",".join([cfg.transfer_domain, *TRANSFER_EVAL]))
     plan = []  # every run's training settings, checked before anything is written
     for arm, (domain, eval_domains) in arms.items():
         for seed in cfg.seeds:
-            run = cfg.out / f"{cfg.agent}-{arm}-s{seed}"
+            agent = "transfer" if arm == "transfer" else cfg.agent
+            run = cfg.out / f"{agent}-{arm}-s{seed}" if arm != "transfer" else cfg.out / f"transfer-s{seed}"
+            actions = "discrete" if cfg.agent == "dqn" else "continuous"
             train_cfg = TrainConfig(
                 out=run,
-                agent=cfg.agent,
+                agent=agent,
                 domain=domain,
                 steps=cfg.steps,
                 seed=seed,
@@ -111,6 +134,7 @@ def run_study(cfg: StudyConfig) -> list[Path]:
                 progress=cfg.progress,
                 dqn=cfg.dqn,
                 ddpg=cfg.ddpg,
+                transfer=dataclasses.replace(cfg.transfer, actions=actions),
             )
             train_cfg.validate()
             # a run this folder already holds must have been trained with these settings:
@@ -119,31 +143,37 @@ def run_study(cfg: StudyConfig) -> list[Path]:
                 state = resume_state(train_cfg) if train_cfg.resume else None
             except CheckpointError as exc:
                 raise CheckpointError(f"{exc}; use another --out, or remove {run}") from exc
-            plan.append((train_cfg, eval_domains, state is not None and int(state["step"]) >= cfg.steps))
+            finished = state is not None and is_finished(train_cfg)
+            policies = POLICIES if agent == "transfer" else (None,)
+            plan.append((train_cfg, eval_domains, finished, policies))
     cfg.out.mkdir(parents=True, exist_ok=True)
     evals = []
-    for train_cfg, eval_domains, finished in plan:
+    for train_cfg, eval_domains, finished, policies in plan:
         run, seed = train_cfg.out, train_cfg.seed
         if not finished:
             note = " (resuming)" if train_cfg.resume else ""
-            print(f"== training {cfg.agent.upper()} on {train_cfg.domain}, seed {seed}{note}")
+            print(f"== training {train_cfg.agent.upper()} on {train_cfg.domain}, seed {seed}{note}")
             train(train_cfg)
-        eval_json = cfg.out / f"eval-{run.name}.json"
-        stale = _stale_eval(eval_json, run, seed, cfg.episodes, eval_domains)
-        if stale is not None:
-            print(f"== evaluating {run.name} on {eval_domains}{stale}")
-            evaluate_run(
-                EvalConfig(
-                    run=run,
-                    out=eval_json,
-                    domains=eval_domains,
-                    episodes=cfg.episodes,
-                    seed=seed,
-                    workers=cfg.workers,
-                    progress=cfg.progress,
+        for policy in policies:
+            name = f"eval-{run.name}.json" if policy is None else f"eval-{run.name}-{policy}.json"
+            eval_json = cfg.out / name
+            stale = _stale_eval(eval_json, run, seed, cfg.episodes, eval_domains)
+            if stale is not None:
+                which = "" if policy is None else f" ({policy})"
+                print(f"== evaluating {run.name}{which} on {eval_domains}{stale}")
+                evaluate_run(
+                    EvalConfig(
+                        run=run,
+                        out=eval_json,
+                        domains=eval_domains,
+                        episodes=cfg.episodes,
+                        seed=seed,
+                        workers=cfg.workers,
+                        progress=cfg.progress,
+                        policy=policy,
+                    )
                 )
-            )
-        evals.append(eval_json)
+            evals.append(eval_json)
     write_report(ReportConfig(inputs=tuple(evals), out=cfg.out / "report"))
     for path in evals:
         data = json.loads(path.read_text())
@@ -155,6 +185,7 @@ def run_study(cfg: StudyConfig) -> list[Path]:
                     out=path.with_name(path.stem + "-worst-realistic.rrd"),
                     domain="realistic",
                     episode_seeds=tuple(w["episode_seed"] for w in worst),
+                    policy=data.get("policy"),
                 )
             )
     return evals

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from reach.agents.dqn import DQN, DQNConfig, localization_errors
+from reach.agents.aux import localization_errors
+from reach.agents.dqn import DQN, DQNConfig
 from reach.agents.replay import Batch
 
 

@@ -99,7 +99,7 @@ def test_input_norm_makes_the_encoder_blind_to_a_global_lighting_change(encoder:
 
 
 def test_linear_schedule_moves_from_start_to_end_and_stays_there() -> None:
-    from reach.agents.encoders import linear_schedule
+    from reach.agents.runtime import linear_schedule
 
     assert linear_schedule(1.0, 0.1, 0.0) == 1.0
     assert linear_schedule(1.0, 0.1, 0.5) == pytest.approx(0.55)

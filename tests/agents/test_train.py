@@ -18,21 +18,17 @@ import numpy as np
 import pytest
 import torch
 
-import reach.train as train_module
+import reach.training.loop as loop_module
+import reach.training.pretrain as pretrain_module
+from reach.agents.aux import aux_dim, aux_labels
 from reach.agents.ddpg import DDPG, DDPGConfig
-from reach.agents.dqn import DQN, DQNConfig, aux_dim
-from reach.checkpoint import CheckpointError, load_checkpoint
+from reach.agents.dqn import DQN, DQNConfig
 from reach.cli import main
 from reach.sim import make_env
-from reach.train import (
-    RunDir,
-    TrainConfig,
-    aux_labels,
-    check_agent_hyperparameters,
-    make_agent,
-    saved_agent_values,
-    train,
-)
+from reach.training import RunDir, TrainConfig, train
+from reach.training.checkpoint import CheckpointError, load_checkpoint
+from reach.training.resume import check_agent_hyperparameters, prepare_run
+from reach.training.rundir import migrate
 
 TINY_DQN = DQNConfig(learning_starts=50, buffer_size=600, batch_size=16, target_update_interval=50)
 TINY_DDPG = DDPGConfig(learning_starts=50, buffer_size=600, batch_size=16, feature_dim=16, hidden=32)
@@ -119,11 +115,11 @@ def test_checkpoint_round_trip_gives_identical_actions(tmp_path: Path, agent: st
     train(cfg)
     state = load_checkpoint(cfg.out / "checkpoints" / "latest.pt")
     env = gym.make("reach/Reach3DoF-v0", image_size=40, action_mode=cfg.action_mode)
-    fresh = make_agent(cfg, env.observation_space, env.action_space)
+    fresh = cfg.build_agent(env.observation_space, env.action_space)
     obs = np.stack([env.reset(seed=s)[0] for s in range(5)])
     before = fresh.act(obs, eval_mode=True)
     fresh.load_state_dict(state["agent_state"])
-    again = make_agent(cfg, env.observation_space, env.action_space)
+    again = cfg.build_agent(env.observation_space, env.action_space)
     again.load_state_dict(state["agent_state"])
     np.testing.assert_array_equal(fresh.act(obs, eval_mode=True), again.act(obs, eval_mode=True))
     assert fresh.step == state["step"] == 160
@@ -193,7 +189,6 @@ def test_resume_after_kill_continues_the_step_count(tmp_path: Path) -> None:
         dqn=DQNConfig(learning_starts=50, buffer_size=500, batch_size=8),
     )
     # stop soon after resuming: patch steps by killing again is slow; check the restored state instead
-    from reach.train import prepare_run
 
     run, state = prepare_run(cfg)
     assert state is not None and state["step"] == saved
@@ -267,14 +262,18 @@ def test_resume_refuses_other_agent_hyperparameters_and_reads_old_runs_as_they_r
     check_agent_hyperparameters({"dqn": {"gamma": 0.99, "munchausen_alpha": 0.9}}, current, Path("c"))
     with pytest.raises(CheckpointError, match=re.escape("--dqn.gamma was 0.95, now 0.99")):
         check_agent_hyperparameters({"dqn": {"gamma": 0.95, "munchausen_alpha": 0.9}}, current, Path("c"))
+
+    def old(agent: str, values: dict) -> dict:  # a config.json of schema version 1, migrated
+        return migrate({"agent": agent, agent: values}, Path("c"))
+
     # A run saved before Munchausen existed trained without it.
-    legacy = {"dqn": {"gamma": 0.99}}
+    legacy = old("dqn", {"gamma": 0.99})
     with pytest.raises(CheckpointError, match=re.escape("--dqn.munchausen-alpha was 0.0, now 0.9")):
         check_agent_hyperparameters(legacy, current, Path("c"))
     off = {"agent": "dqn", "dqn": {"gamma": 0.99, "munchausen_alpha": 0.0}}
     check_agent_hyperparameters(legacy, off, Path("c"))
     # ... and without averaged greedy weights, so its checkpoints (no q_ema) still load.
-    assert saved_agent_values(legacy, "dqn")["ema_tau"] == 0.0
+    assert legacy["dqn"]["ema_tau"] == 0.0
     assert DQNConfig().ema_tau > 0
     # ... and on images as rendered: resuming it with standardized inputs is refused.
     normed = {"agent": "dqn", "dqn": {"gamma": 0.99, "munchausen_alpha": 0.0, "input_norm": True}}
@@ -283,13 +282,16 @@ def test_resume_refuses_other_agent_hyperparameters_and_reads_old_runs_as_they_r
     # An old DDPG run asked to resume with averaged weights is refused by name.
     ddpg = {"agent": "ddpg", "ddpg": {"gamma": 0.95, "ema_tau": 0.001}}
     with pytest.raises(CheckpointError, match=re.escape("--ddpg.ema-tau was 0.0, now 0.001")):
-        check_agent_hyperparameters({"ddpg": {"gamma": 0.95}}, ddpg, Path("c"))
+        check_agent_hyperparameters(old("ddpg", {"gamma": 0.95}), ddpg, Path("c"))
     # ... and one saved before ddpg.encoder existed had the conv encoder.
     keypoints = {"agent": "ddpg", "ddpg": {"gamma": 0.95, "encoder": "keypoints"}}
     with pytest.raises(CheckpointError, match=re.escape("--ddpg.encoder was 'conv', now 'keypoints'")):
-        check_agent_hyperparameters({"ddpg": {"gamma": 0.95}}, keypoints, Path("c"))
+        check_agent_hyperparameters(old("ddpg", {"gamma": 0.95}), keypoints, Path("c"))
     conv = {"agent": "ddpg", "ddpg": {"encoder": "conv"}}
-    check_agent_hyperparameters({"ddpg": {"gamma": 0.95}}, conv, Path("c"))
+    check_agent_hyperparameters(old("ddpg", {"gamma": 0.95}), conv, Path("c"))
+    # A schema version this reach does not know is refused, naming it.
+    with pytest.raises(CheckpointError, match="schema version 99"):
+        migrate({"schema_version": 99, "agent": "dqn"}, Path("c"))
 
 
 def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
@@ -424,9 +426,8 @@ def test_exact_resume_matches_the_uninterrupted_run(
     }
     clean = _cfg(tmp_path / "clean", exact_resume=True, **kw)
     train(clean)
-    import reach.train as train_module
 
-    original = train_module.ReplayBuffer.add
+    original = loop_module.ReplayBuffer.add
     calls = {"n": 0}
 
     def interrupted_add(self, *args, **kwargs):  # type: ignore[no-untyped-def]
@@ -435,11 +436,11 @@ def test_exact_resume_matches_the_uninterrupted_run(
             raise KeyboardInterrupt
         return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(train_module.ReplayBuffer, "add", interrupted_add)
+    monkeypatch.setattr(loop_module.ReplayBuffer, "add", interrupted_add)
     cut = _cfg(tmp_path / "cut", exact_resume=True, **kw)
     with pytest.raises(KeyboardInterrupt):
         train(cut)
-    monkeypatch.setattr(train_module.ReplayBuffer, "add", original)
+    monkeypatch.setattr(loop_module.ReplayBuffer, "add", original)
     assert load_checkpoint(cut.out / "checkpoints" / "latest.pt")["step"] == 80
     assert (cut.out / "checkpoints" / "exact_80.npz").is_file()
     capsys.readouterr()
@@ -489,12 +490,12 @@ def test_link_labels_widen_the_head_and_train_end_to_end(tmp_path: Path) -> None
     dqn = dataclasses.replace(TINY_DQN, aux_weight=1.0, aux_links=True)
     cfg = _cfg(tmp_path, dqn=dqn, steps=120)
     env = make_env("reach-3dof", obs_mode="pixels", image_size=cfg.image_size)
-    assert make_agent(cfg, env.observation_space, env.action_space).aux_dim == 4 + 2 * 3
+    assert cfg.build_agent(env.observation_space, env.action_space).aux_dim == 4 + 2 * 3
     env.close()
     train(cfg)
     assert any("loss/aux_mse" in m for m in _metrics_without_timing(cfg.out))
     with pytest.raises(ValueError, match="aux_links: needs an arm task"):
-        aux_dim(dqn, 0)
+        aux_dim(dqn.aux_weight, dqn.aux_links, 0)
 
 
 @pytest.mark.parametrize(
@@ -537,7 +538,7 @@ def test_resume_without_exact_state_falls_back_to_a_refill(
 def test_a_run_saved_before_the_keypoint_encoder_still_loads(tmp_path: Path) -> None:
     """config.json of a run from before ``encoder`` existed: evaluation builds the conv net
     it trained, not today's default (which would not fit its checkpoint)."""
-    from reach.eval.harness import agent_for
+    from reach.eval.policy import load_agent
     from reach.sim import make_env
 
     cfg = _cfg(tmp_path, steps=80, dqn=dataclasses.replace(TINY_DQN, encoder="conv"))
@@ -546,8 +547,11 @@ def test_a_run_saved_before_the_keypoint_encoder_still_loads(tmp_path: Path) -> 
     saved = json.loads(path.read_text())
     for key in ("encoder", "feature_dim"):
         del saved["dqn"][key]
+    del saved["schema_version"]  # as a version-1 run wrote it
+    path.write_text(json.dumps(saved))
     env = make_env("reach-3dof", obs_mode="pixels", image_size=40)
-    agent = agent_for(str(cfg.out), str(cfg.out / "checkpoints" / "latest.pt"), saved, env)
+    config = RunDir(cfg.out).read_config()
+    agent = load_agent(str(cfg.out), str(cfg.out / "checkpoints" / "latest.pt"), config, env)
     assert type(agent.q.encoder).__name__ == "ConvEncoder"
     obs, _ = env.reset(seed=0)
     assert agent.act(obs[None], eval_mode=True).shape == (1,)
@@ -583,7 +587,6 @@ def test_pretraining_runs_before_rl_is_seeded_logged_and_not_repeated_on_resume(
 def test_a_run_killed_before_its_first_checkpoint_starts_again_on_resume(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
 ) -> None:
-    import reach.train as train_module
 
     dqn = dataclasses.replace(
         TINY_DQN, aux_weight=1.0, aux_links=True, pretrain_episodes=10, pretrain_frames=4, pretrain_updates=20
@@ -597,7 +600,7 @@ def test_a_run_killed_before_its_first_checkpoint_starts_again_on_resume(
         raise KeyboardInterrupt
 
     with monkeypatch.context() as m:
-        m.setattr(train_module, "pretrain", interrupted)
+        m.setattr(loop_module, "pretrain", interrupted)
         with pytest.raises(KeyboardInterrupt):
             train(killed)
     assert not (killed.out / "checkpoints" / "latest.pt").exists()
@@ -621,7 +624,7 @@ def _pretrain_data_stepping_one_env(task, env_kwargs, episodes, frames, seed, li
     actions as it goes (how pretrain_data made them before it rendered in workers)."""
     env = make_env(task, **env_kwargs)
     rng = np.random.default_rng([seed, 0x5052])
-    seeds = rng.integers(train_module.PRETRAIN_SEED_LOW, 2**32, size=episodes)
+    seeds = rng.integers(pretrain_module.PRETRAIN_SEED_LOW, 2**32, size=episodes)
     images, labels, owner = [], [], []
     for ep in range(episodes):
         obs, info = env.reset(seed=int(seeds[ep]))
@@ -644,8 +647,8 @@ def test_pretraining_frames_are_those_one_env_renders_for_any_number_of_workers(
     kwargs = {"obs_mode": "pixels", "domain": "randomized", "image_size": 32, "max_steps": 3}
     want = _pretrain_data_stepping_one_env("reach-3dof", kwargs, 6, 5, 7, True)
     assert len(want[2]) == 6 * 3, "every episode was cut by the step limit"
-    monkeypatch.setattr(train_module, "PRETRAIN_PROCESSES_FROM", 1)  # spawn even for 6 episodes
+    monkeypatch.setattr(pretrain_module, "PRETRAIN_PROCESSES_FROM", 1)  # spawn even for 6 episodes
     for workers in (1, 2):
-        got = train_module.pretrain_data("reach-3dof", kwargs, 6, 5, 7, True, False, workers)
+        got = pretrain_module.pretrain_data("reach-3dof", kwargs, 6, 5, 7, True, False, workers)
         for a, b in zip(got, want, strict=True):
             np.testing.assert_array_equal(a, b)

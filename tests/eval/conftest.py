@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from reach.agents.dqn import DQNConfig
-from reach.train import TrainConfig, train
+from reach.training import TrainConfig, train
 
 
 @pytest.fixture(scope="session")

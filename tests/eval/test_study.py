@@ -12,11 +12,29 @@ import pytest
 
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
+from reach.agents.transfer import POLICIES, TransferConfig
+from reach.eval import study
 from reach.eval.study import StudyConfig, run_study
+
+TINY_TRANSFER = TransferConfig(
+    rooms=4,
+    frames_per_room=3,
+    updates=10,
+    batch_size=8,
+    dagger_rounds=0,
+    channels=(8, 8),
+    keypoints=6,
+    hidden=16,
+)
 
 
 @pytest.mark.parametrize("agent", ["dqn", "ddpg"])
-def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path, agent: str) -> None:
+def test_tiny_study_end_to_end_and_rerun_reuses_it(
+    tmp_path: Path, agent: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """DQN's study has the sim-to-real arm (evaluated on two rooms here, to stay tiny);
+    DDPG's goes without it."""
+    monkeypatch.setattr(study, "TRANSFER_EVAL", ("realistic", "unseen-00"))
     small = {"learning_starts": 20, "buffer_size": 200, "batch_size": 8}
     cfg = StudyConfig(
         out=tmp_path / "study",
@@ -28,9 +46,20 @@ def test_tiny_study_end_to_end_and_rerun_reuses_it(tmp_path: Path, agent: str) -
         progress=False,
         dqn=DQNConfig(**small),
         ddpg=DDPGConfig(**small),
+        transfer_domain="randomized-broad" if agent == "dqn" else "",
+        transfer=TINY_TRANSFER,
     )
     evals = run_study(cfg)
-    assert [p.name for p in evals] == [f"eval-{agent}-synthetic-s0.json", f"eval-{agent}-randomized-s0.json"]
+    transfer = [f"eval-transfer-s0-{policy}.json" for policy in POLICIES] if agent == "dqn" else []
+    assert [p.name for p in evals] == [
+        f"eval-{agent}-synthetic-s0.json",
+        f"eval-{agent}-randomized-s0.json",
+        *transfer,
+    ]
+    if transfer:
+        data = json.loads(evals[2].read_text())
+        assert list(data["domains"]) == ["randomized-broad", "realistic", "unseen-00"]
+        assert "perception" in data["domains"]["realistic"]
     config = json.loads((cfg.out / f"{agent}-synthetic-s0" / "config.json").read_text())
     assert config["agent"] == agent
     assert config[agent]["batch_size"] == 8
@@ -79,6 +108,7 @@ def test_study_reuses_only_what_matches_its_settings(tmp_path: Path) -> None:
         image_size=32,
         randomized_domain="randomized-wide",
         dqn=DQNConfig(**small),
+        transfer_domain="",
     )
     evals = run_study(cfg)
     config = json.loads((cfg.out / "dqn-randomized-s0" / "config.json").read_text())

@@ -1,0 +1,288 @@
+"""The perception network of the sim-to-real pipeline: one camera image in, the arm's state
+out (the sine and cosine of each joint angle, fingertip xy and target xy: the state vector
+of ``obs_mode="state"``), and, for the distilled student, the teacher's action.
+
+Trained by supervised learning on rendered frames labelled by the simulator
+(:mod:`reach.training.distill`), so the same network serves two policies: the modular one
+(its state estimate feeds a state controller, :mod:`reach.agents.modular`) and the pixel
+student (its action head alone, :mod:`reach.agents.student`).
+
+Besides the state, the network places named keypoints (the base, each joint, the fingertip
+and the target) on the image, supervised with their pixel positions: a local signal that
+trains the convolutions faster than the state's global regression alone. Each image is
+standardized first (:func:`reach.agents.encoders.standardize`), so the room's overall
+brightness and colour cast do not reach the convolutions.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from reach.agents.encoders import SpatialSoftmax, standardize
+
+POSITION_WEIGHT = 10.0
+"""Weight of the fingertip and target coordinates (metres) against the joint sines and
+cosines in the state loss: a centimetre of position counts as 0.1 of a sine."""
+KEYPOINT_WEIGHT = 10.0
+"""Weight of the named keypoints' squared error (in the soft-argmax's [-1, 1] units, where
+a pixel of a 64-pixel image is about 0.03) in the perception loss."""
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """The perception network's shape (``reach train --transfer.*``)."""
+
+    channels: tuple[int, int] = (32, 64)
+    """Widths of the half-resolution stem and of the quarter-resolution layers."""
+    keypoints: int = 16
+    """Soft-argmax keypoints; the first ``n_joints + 2`` are named (base, each further joint,
+    fingertip, target) and supervised with their pixel positions, the rest are free."""
+    hidden: int = 256
+    """Units of the heads' hidden layers."""
+
+    def validate(self, prefix: str = "transfer") -> None:
+        """Refuse shapes that cannot be built, naming the field."""
+        if len(self.channels) != 2 or min(self.channels) < 1:
+            raise ValueError(f"{prefix}.channels: two positive widths, got {self.channels}")
+        if self.hidden < 1:
+            raise ValueError(f"{prefix}.hidden: must be at least 1, got {self.hidden}")
+        if self.keypoints < 5:
+            raise ValueError(f"{prefix}.keypoints: at least 5 (the named ones), got {self.keypoints}")
+
+
+def state_size(n_joints: int) -> int:
+    """Length of the arm's state vector: sine and cosine per joint, fingertip and target xy."""
+    return 2 * n_joints + 4
+
+
+class PerceptionNet(nn.Module):
+    """uint8 ``(B, H, W, 3)`` images to state estimates ``(B, 2n + 4)``, keypoints ``(B, K, 2)``
+    (x, y in [-1, 1]) and, with ``actions > 0``, action outputs ``(B, actions)`` (logits
+    over discrete actions, or pre-tanh continuous actions).
+
+    A stride-2 stem (a link is one to two cells wide at half resolution) and three layers
+    at quarter resolution give the keypoint maps; the heads read the keypoints and the
+    quarter-resolution features' means. Channels-last layout: about 25% faster on a CPU."""
+
+    def __init__(
+        self, image_size: int, n_joints: int, cfg: PerceptionConfig, actions: int = 0, norm: str = "none"
+    ) -> None:
+        super().__init__()
+        cfg.validate()
+        if image_size < 32:
+            raise ValueError(f"image_size: {image_size} is too small for perception (32 at least)")
+        c1, c2 = cfg.channels
+        self.image_size, self.n_joints, self.n_outputs = image_size, n_joints, actions
+        self.named = n_joints + 2
+
+        def normed(c: int) -> nn.Module:
+            return nn.GroupNorm(8, c) if norm == "group" else nn.Identity()
+
+        self.conv = nn.Sequential(
+            nn.Conv2d(3, c1, 4, stride=2, padding=1),
+            normed(c1),
+            nn.ReLU(),
+            nn.Conv2d(c1, c2, 3, stride=2, padding=1),
+            normed(c2),
+            nn.ReLU(),
+            nn.Conv2d(c2, c2, 3, padding=1),
+            normed(c2),
+            nn.ReLU(),
+        )
+        self.maps = nn.Conv2d(c2, cfg.keypoints, 3, padding=1)
+        self.keypoints = SpatialSoftmax()
+        features = 2 * cfg.keypoints + c2
+
+        def head(out: int) -> nn.Sequential:
+            return nn.Sequential(
+                nn.Linear(features, cfg.hidden),
+                nn.ReLU(),
+                nn.Linear(cfg.hidden, cfg.hidden),
+                nn.ReLU(),
+                nn.Linear(cfg.hidden, out),
+            )
+
+        self.state_head = head(state_size(n_joints))
+        self.action_head = head(actions) if actions else None
+        with torch.no_grad():
+            self.map_size = int(self.conv(torch.zeros(1, 3, image_size, image_size)).shape[-1])
+        self.to(memory_format=torch.channels_last)
+
+    def encode(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Keypoints ``(B, K, 2)`` (x, y) and head features of uint8 HWC images."""
+        x = standardize(images.permute(0, 3, 1, 2).float().div_(255.0))
+        features = self.conv(x.contiguous(memory_format=torch.channels_last))
+        maps = self.maps(features)
+        self.last_maps = maps
+        yx = self.keypoints(maps)
+        k = maps.shape[1]
+        points = torch.stack([yx[:, k:], yx[:, :k]], dim=2)
+        return points, torch.cat([yx, features.mean(dim=(2, 3))], dim=1)
+
+    def forward(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
+        """State estimates, action outputs (``None`` without an action head) and keypoints."""
+        points, h = self.encode(images)
+        actions = self.action_head(h) if self.action_head is not None else None
+        return self.state_head(h), actions, points
+
+    def to_pixels(self, points: torch.Tensor | np.ndarray) -> np.ndarray:
+        """Keypoints in the soft-argmax's units as pixel positions (the inverse of
+        :meth:`to_keypoint_units`), as float64."""
+        cell = self.image_size / self.map_size
+        p = np.asarray(points, dtype=np.float64)
+        return ((p + 1.0) * (self.map_size - 1) / 2.0 + 0.5) * cell
+
+    @torch.no_grad()
+    def named_pixels(self, images: np.ndarray, chunk: int = 256) -> np.ndarray:
+        """Pixel positions ``(N, n + 2, 2)`` of the named keypoints of uint8 images."""
+        out = [self.forward(torch.from_numpy(images[i : i + chunk]))[2] for i in range(0, len(images), chunk)]
+        if not out:
+            return np.zeros((0, self.named, 2))
+        return self.to_pixels(torch.cat(out)[:, : self.named].numpy())
+
+    def to_keypoint_units(self, pixels: torch.Tensor) -> torch.Tensor:
+        """Pixel positions (x right, y down, pixel ``i`` covering ``[i, i + 1)``) in the
+        soft-argmax's units: -1 and 1 at the centres of the first and last map cells."""
+        cell = self.image_size / self.map_size
+        return -1.0 + 2.0 * (pixels / cell - 0.5) / (self.map_size - 1)
+
+    @torch.no_grad()
+    def estimate(self, images: np.ndarray, chunk: int = 256) -> np.ndarray:
+        """State estimates ``(N, 2n + 4)`` of uint8 images ``(N, H, W, 3)``, as float64."""
+        out = [self.forward(torch.from_numpy(images[i : i + chunk]))[0] for i in range(0, len(images), chunk)]
+        return torch.cat(out).double().numpy() if out else np.zeros((0, state_size(self.n_joints)))
+
+
+def keypoint_loss(net: PerceptionNet, points: torch.Tensor, pixels: torch.Tensor) -> torch.Tensor:
+    """Squared error of the named keypoints against the labels' pixel positions."""
+    return ((points[:, : net.named] - net.to_keypoint_units(pixels)) ** 2).mean()
+
+
+def heatmap_loss(
+    net: PerceptionNet, maps: torch.Tensor, pixels: torch.Tensor, sigma: float = 0.75
+) -> torch.Tensor:
+    """Cross-entropy of the named keypoints' maps (logits ``(B, K, h, w)``) against a
+    Gaussian of ``sigma`` cells around each label: a dense signal at every cell, where the
+    soft-argmax's squared error reaches the map only through its expectation."""
+    b, _, h, w = maps.shape
+    cell = net.image_size / net.map_size
+    centre = pixels / cell - 0.5  # (B, named, 2) in cell units, x then y
+    xs = torch.arange(w, dtype=maps.dtype)
+    ys = torch.arange(h, dtype=maps.dtype)
+    gx = torch.exp(-0.5 * ((xs[None, None, :] - centre[..., 0:1]) / sigma) ** 2)
+    gy = torch.exp(-0.5 * ((ys[None, None, :] - centre[..., 1:2]) / sigma) ** 2)
+    target = gy[..., :, None] * gx[..., None, :]
+    target = target / target.sum(dim=(2, 3), keepdim=True).clamp_min(1e-12)
+    logp = torch.log_softmax(maps[:, : net.named].flatten(2), dim=-1).view(b, net.named, h, w)
+    return -(target * logp).sum(dim=(2, 3)).mean()
+
+
+def state_loss(predicted: torch.Tensor, labels: torch.Tensor, n_joints: int) -> torch.Tensor:
+    """Mean squared error of state estimates, positions weighted by :data:`POSITION_WEIGHT`."""
+    weights = torch.ones(predicted.shape[1], dtype=predicted.dtype)
+    weights[2 * n_joints :] = POSITION_WEIGHT
+    return (((predicted - labels) ** 2) * weights).mean()
+
+
+def state_errors(estimates: np.ndarray, states: np.ndarray, n_joints: int) -> dict[str, np.ndarray]:
+    """Per-frame errors of state estimates: fingertip and target distance (m) and the largest
+    joint-angle error (radians)."""
+    n = n_joints
+    est, true = np.asarray(estimates, dtype=np.float64), np.asarray(states, dtype=np.float64)
+    angle = np.arctan2(est[:, :n], est[:, n : 2 * n]) - np.arctan2(true[:, :n], true[:, n : 2 * n])
+    angle = np.abs((angle + np.pi) % (2 * np.pi) - np.pi)
+    return {
+        "fingertip_m": np.linalg.norm(est[:, 2 * n : 2 * n + 2] - true[:, 2 * n : 2 * n + 2], axis=1),
+        "target_m": np.linalg.norm(est[:, 2 * n + 2 :] - true[:, 2 * n + 2 :], axis=1),
+        "joint_rad": angle.max(axis=1),
+    }
+
+
+def image_plane(pixels: np.ndarray, image_size: int) -> np.ndarray:
+    """Pixel positions ``(..., 2)`` (x right, y down) as plane coordinates about the image
+    centre with y up: the table plane up to scale, rotation and shift under the overhead
+    camera (its perspective across the table is a few per cent of the depth)."""
+    p = np.asarray(pixels, dtype=np.float64) - image_size / 2
+    return np.stack([p[..., 0], -p[..., 1]], axis=-1)
+
+
+def lift_keypoints(
+    pixels: np.ndarray, image_size: int, link_lengths: tuple[float, ...], target_depth_ratio: float = 1.0
+) -> np.ndarray:
+    """State vectors ``(N, 2n + 4)`` of named keypoints ``(N, n + 2, 2)`` (base, each further
+    joint, fingertip, target; pixels) by geometry alone.
+
+    The base is the origin, and the scale is the one that gives the arm's links their known
+    total length in the image; so a camera moved, raised or zoomed costs nothing. A turn of
+    the camera about its axis turns the arm and the target together, which leaves the
+    controller's choice unchanged (apart from the base joint's limits). Joint angles are the
+    turns between successive links; fingertip and target are their own keypoints, the
+    target's scaled about the image centre by ``target_depth_ratio`` (its depth over the
+    arm's: the disc lies on the table, below the links)."""
+    p = image_plane(pixels, image_size)
+    n = len(link_lengths)
+    p[:, n + 1] *= target_depth_ratio
+    p = p - p[:, :1]
+    arm = p[:, : n + 1]
+    drawn = np.linalg.norm(np.diff(arm, axis=1), axis=2).sum(axis=1)
+    scale = float(sum(link_lengths)) / np.maximum(drawn, 1e-6)
+    world = p * scale[:, None, None]
+    links = np.diff(world[:, : n + 1], axis=1)
+    absolute = np.arctan2(links[..., 1], links[..., 0])
+    angles = np.diff(absolute, axis=1, prepend=0.0)
+    angles = (angles + np.pi) % (2 * np.pi) - np.pi
+    return np.concatenate([np.sin(angles), np.cos(angles), world[:, n], world[:, n + 1]], axis=1).astype(
+        np.float64
+    )
+
+
+def similarity(source: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """The 2-D similarity (scale, rotation, shift) that best maps ``source`` points onto
+    ``target`` points in least squares (Umeyama 1991)."""
+    mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
+    s, t = source - mu_s, target - mu_t
+    u, sigma, vt = np.linalg.svd(t.T @ s)
+    d = np.diag([1.0, np.sign(np.linalg.det(u @ vt))])
+    rotation = u @ d @ vt
+    scale = float(np.trace(np.diag(sigma) @ d) / max((s**2).sum(), 1e-12))
+    return scale, rotation, mu_t - scale * rotation @ mu_s
+
+
+def target_from_readings(
+    pixels: np.ndarray, image_size: int, arm_xy: np.ndarray, target_depth_ratio: float = 1.0
+) -> np.ndarray:
+    """The target's table position from one frame's keypoints ``(n + 2, 2)`` and the arm's
+    joint and fingertip positions ``(n + 1, 2)`` from its own readings: the similarity that
+    maps the arm's keypoints onto those positions carries the target keypoint onto the
+    table, camera pose and zoom included."""
+    p = image_plane(pixels, image_size)
+    n1 = len(arm_xy)
+    p[n1] *= target_depth_ratio
+    scale, rotation, shift = similarity(p[:n1], np.asarray(arm_xy, dtype=np.float64))
+    return scale * rotation @ p[n1] + shift
+
+
+@functools.cache
+def target_depth_ratio(task: str) -> float:
+    """The target disc's depth below the nominal camera over the arm links' depth, from the
+    task's scene as built (no room's camera: a moved camera changes it by a fraction of a
+    per cent)."""
+    from reach.sim import make_env
+
+    env = make_env(task, obs_mode="state")
+    try:
+        env.reset(seed=0)
+        physics = env.unwrapped.physics
+        from reach.sim.model import CAMERA
+
+        cam_z = float(physics.model.camera(CAMERA).pos[2])
+        arm_z = float(physics.data.site_xpos[physics._fingertip, 2])
+        target_z = float(physics.data.geom_xpos[physics._target_geom, 2])
+    finally:
+        env.close()
+    return (cam_z - target_z) / (cam_z - arm_z)

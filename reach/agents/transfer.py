@@ -1,0 +1,123 @@
+"""The sim-to-real pipeline's policy kinds and hyperparameters (``reach train --agent
+transfer``, flags ``--transfer.*``).
+
+One network (:class:`reach.agents.perception.PerceptionNet`) is trained by
+:mod:`reach.training.distill` and serves three policies of the same run:
+
+- ``student`` (the default): the distilled pixel student, its action head alone;
+- ``modular``: its state estimate fed to the run's state controller (the teacher);
+- ``modular-readings``: as a real arm has it, the joint angles from the arm's own readings
+  and only the target from the camera image, fed to the controller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from reach.agents.perception import PerceptionConfig
+
+POLICIES: tuple[str, ...] = ("student", "modular", "modular-readings")
+"""The policies a transfer run offers (``reach eval --policy``)."""
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """The sim-to-real pipeline: a teacher that sees the true state, a perception network
+    fitted on rendered frames, and a pixel student distilled from the teacher by DAgger."""
+
+    actions: Literal["discrete", "continuous"] = "discrete"
+    """Action set of the teacher and the student: Zhang et al.'s joint steps, or joint
+    changes in [-1, 1]."""
+    teacher: str = "oracle"
+    """oracle (the scripted planner of reach.agents.teachers) or the directory of a run
+    trained on state observations with the same task and action set."""
+    rooms: int = 8000
+    """Teacher episodes rendered for the first fit, each in a room of its own."""
+    frames_per_room: int = 10
+    """Frames kept per teacher episode."""
+    explore: float = 0.2
+    """Share of uniform random actions in the teacher's episodes (states off its path)."""
+    updates: int = 12000
+    """Batches of the first fit (perception and behaviour cloning)."""
+    batch_size: int = 64
+    """Frames per batch."""
+    learning_rate: float = 1e-3
+    """Adam step size at the start of each fit (cosine schedule to 0)."""
+    shift_pad: int = 2
+    """Random shift of training images by up to this many pixels (0: off)."""
+    jitter: float = 0.2
+    """Colour jitter strength of training images (brightness, contrast, saturation)."""
+    dagger_rounds: int = 2
+    """DAgger rounds after the first fit: the student drives, the teacher labels."""
+    dagger_rooms: int = 1000
+    """Student episodes per DAgger round, each in a room of its own."""
+    dagger_frames: int = 10
+    """Frames kept per student episode."""
+    dagger_updates: int = 3000
+    """Batches of the fit after each DAgger round, on every frame gathered so far."""
+    dagger_beta: float = 0.5
+    """The chance that the teacher's action is taken at a step of the first DAgger round,
+    halved each round after."""
+    action_weight: float = 1.0
+    """Weight of the imitation loss against the perception losses."""
+    channels: tuple[int, int] = PerceptionConfig.channels
+    """Perception network: widths of its half-resolution stem and quarter-resolution layers."""
+    keypoints: int = PerceptionConfig.keypoints
+    """Perception network: soft-argmax keypoints (the first n_joints + 2 named)."""
+    hidden: int = PerceptionConfig.hidden
+    """Perception network: units of the heads' hidden layers."""
+
+    @property
+    def perception(self) -> PerceptionConfig:
+        """The perception network's shape."""
+        return PerceptionConfig(channels=tuple(self.channels), keypoints=self.keypoints, hidden=self.hidden)
+
+    @property
+    def discrete(self) -> bool:
+        """Whether the actions are the discrete joint steps."""
+        return self.actions == "discrete"
+
+    def validate(self) -> None:
+        """Refuse values that cannot train, naming the field."""
+        if self.actions not in ("discrete", "continuous"):
+            raise ValueError(f"transfer.actions: discrete or continuous, got {self.actions!r}")
+        for name in ("rooms", "frames_per_room", "updates", "batch_size", "dagger_frames"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"transfer.{name}: must be at least 1, got {getattr(self, name)}")
+        for name in ("dagger_rounds", "dagger_rooms", "dagger_updates", "shift_pad"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"transfer.{name}: must be >= 0, got {getattr(self, name)}")
+        for name in ("explore", "dagger_beta", "jitter"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"transfer.{name}: in [0, 1], got {getattr(self, name)}")
+        if not self.learning_rate > 0:
+            raise ValueError(f"transfer.learning_rate: must be positive, got {self.learning_rate}")
+        if not self.action_weight >= 0:
+            raise ValueError(f"transfer.action_weight: must be >= 0, got {self.action_weight}")
+        self.perception.validate()
+        if self.teacher != "oracle" and not (Path(self.teacher) / "config.json").is_file():
+            raise ValueError(
+                f"transfer.teacher: oracle or the directory of a state-observation run; "
+                f"{self.teacher} holds no run"
+            )
+
+
+def network_arguments(image_size: int, n_joints: int, cfg: TransferConfig) -> dict[str, Any]:
+    """What builds a transfer run's network (the student's and the modular policy's)."""
+    actions = 3 * n_joints if cfg.discrete else n_joints
+    return {
+        "image_size": image_size,
+        "n_joints": n_joints,
+        "perception": {"channels": list(cfg.channels), "keypoints": cfg.keypoints, "hidden": cfg.hidden},
+        "actions": actions,
+        "discrete": cfg.discrete,
+    }
+
+
+def as_state_batch(states: np.ndarray) -> np.ndarray:
+    """State vectors as a float32 batch ``(B, 2n + 4)``."""
+    return np.atleast_2d(np.asarray(states, dtype=np.float32))

@@ -1,0 +1,151 @@
+"""A trained run's greedy policy, built from its configuration and a checkpoint, once per
+process (evaluation workers play many chunks of episodes with it).
+
+RL runs (DQN, DDPG) have one policy. A transfer run has three (``student``, ``modular``,
+``modular-readings``: :mod:`reach.agents.transfer`); each of them also reports its
+perception error along the episodes (:class:`PerceptionProbe`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from reach.eval.rollout import Act, greedy
+from reach.training.checkpoint import load_checkpoint
+
+_AGENTS: dict[str, Any] = {}
+
+
+def load_agent(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) -> Any:
+    """The RL agent of ``run``'s (migrated) ``config`` with ``checkpoint``'s weights, for
+    ``env``'s spaces, on the CPU with one torch thread (evaluation results do not depend on
+    the machine's thread count)."""
+    key = f"{run}|{checkpoint}"
+    if key not in _AGENTS:
+        import torch
+
+        from reach.training.config import agent_config_from, build_agent
+
+        torch.set_num_threads(1)
+        state = load_checkpoint(Path(checkpoint))
+        agent = build_agent(
+            agent_config_from(config),
+            config["task"],
+            env.observation_space,
+            env.action_space,
+            config["steps"],
+            torch.device("cpu"),
+            0,
+        )
+        agent.load_state_dict(state["agent_state"])
+        _AGENTS[key] = agent
+    return _AGENTS[key]
+
+
+def default_policy(config: dict[str, Any]) -> str:
+    """The policy ``reach eval`` scores when none is named."""
+    return "student" if config["agent"] == "transfer" else "greedy"
+
+
+def check_policy(config: dict[str, Any], policy: str | None) -> str:
+    """``policy`` (or the run's default) if the run offers it, else a clear refusal."""
+    from reach.agents.transfer import POLICIES
+
+    offered = POLICIES if config["agent"] == "transfer" else ("greedy",)
+    chosen = policy or default_policy(config)
+    if chosen not in offered:
+        raise ValueError(f"policy: a {config['agent']} run offers {', '.join(offered)}; got {chosen!r}")
+    return chosen
+
+
+def policy_for(
+    run: str, checkpoint: str, config: dict[str, Any], env: gym.Env, policy: str | None = None
+) -> Act:
+    """The greedy policy ``policy`` (default: the run's own) of ``run``'s ``checkpoint``."""
+    chosen = check_policy(config, policy)
+    if config["agent"] != "transfer":
+        return greedy(load_agent(run, checkpoint, config, env))
+    key = f"{run}|{checkpoint}|net"
+    if key not in _AGENTS:
+        import torch
+
+        from reach.agents.student import build_network
+        from reach.agents.transfer import network_arguments
+        from reach.training.config import agent_config_from, task_joints
+
+        torch.set_num_threads(1)
+        net = build_network(
+            network_arguments(config["image_size"], task_joints(config["task"]), agent_config_from(config))
+        )
+        net.load_state_dict(load_checkpoint(Path(checkpoint))["agent_state"]["net"])
+        _AGENTS[key] = net
+    return transfer_policy(_AGENTS[key], config, chosen)
+
+
+def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
+    """The ``policy`` of a transfer run's network (see the module)."""
+    from reach.agents.modular import ModularPolicy
+    from reach.agents.perception import target_depth_ratio
+    from reach.agents.student import StudentPolicy
+    from reach.sim import get_task
+    from reach.training.config import action_mode_of
+    from reach.training.teachers import load_teacher
+
+    if policy == "student":
+        return StudentPolicy(net, config["transfer"]["actions"] == "discrete")
+    teacher = load_teacher(config["transfer"]["teacher"], config["task"], action_mode_of(config))
+    task = get_task(config["task"]).config
+    ratio = target_depth_ratio(config["task"])
+    return ModularPolicy(net, teacher, task.link_lengths, ratio, readings=policy == "modular-readings")
+
+
+class PerceptionProbe:
+    """The error of a policy's perception along its episodes, per episode: the fingertip's
+    and the target's keypoints against where the episode's camera shows them (pixels of the
+    observation), and the same in metres at their depth."""
+
+    def __init__(self, env: gym.Env, act: Act) -> None:
+        self.env, self.act = env, act
+        self.episodes: list[dict[str, list[float]]] = []
+
+    def on_step(
+        self, episode: int, step: int, obs: Any, info: dict[str, Any], action: Any, reward: Any
+    ) -> None:
+        """Start a new episode's record at its reset."""
+        if step == 0:
+            self.episodes.append({k: [] for k in ("fingertip_m", "target_m", "fingertip_px", "target_px")})
+
+    def __call__(self, obs: Any, info: dict[str, Any]) -> Any:
+        action = self.act(obs, info)
+        keypoints = getattr(self.act, "last_keypoints", None)
+        if keypoints is not None and self.episodes:
+            self._score(np.asarray(keypoints))
+        return action
+
+    def _score(self, keypoints: np.ndarray) -> None:
+        from reach.sim.model import CAMERA
+        from reach.training.supervised import keypoint_pixels
+        from reach.vision.synthetic import PinholeCamera
+
+        physics = self.env.unwrapped.physics
+        size = self.env.unwrapped.image_size
+        camera = PinholeCamera(physics.model, physics.data, CAMERA, size, size)
+        n = physics.n_joints
+        true = keypoint_pixels(self.env)
+        depth_points = (
+            physics.data.site_xpos[physics._fingertip],
+            physics.data.geom_xpos[physics._target_geom],
+        )
+        record = self.episodes[-1]
+        for name, i, point in (("fingertip", n, depth_points[0]), ("target", n + 1, depth_points[1])):
+            px = float(np.linalg.norm(keypoints[i] - true[i]))
+            record[f"{name}_px"].append(px)
+            record[f"{name}_m"].append(px / camera.pixel_radius(1.0, point))
+
+    def episode_means(self) -> list[dict[str, float]]:
+        """Each episode's mean errors (empty for an episode without estimates)."""
+        return [{k: float(np.mean(v)) for k, v in e.items() if v} for e in self.episodes]

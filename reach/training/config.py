@@ -1,0 +1,260 @@
+"""``reach train``'s configuration: every field a flag, validated before anything is created,
+and what a run's configuration means for its envs and its agent."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import gymnasium as gym
+import torch
+
+from reach.agents.aux import needs_images
+from reach.agents.ddpg import DDPG, DDPGConfig
+from reach.agents.dqn import DQN, DQNConfig
+from reach.agents.runtime import pick_device
+from reach.agents.transfer import TransferConfig
+from reach.cores import usable_cores
+from reach.sim import get_task, make_env
+from reach.sim.task import ARM_REWARD_TERMS, ArmTaskConfig
+from reach.vision.domains import check_domain
+
+AGENT_KEYS = (
+    "task",
+    "agent",
+    "domain",
+    "obs_mode",
+    "image_size",
+    "frame_stack",
+    "action_repeat",
+    "reward",
+    *ARM_REWARD_TERMS,
+    "seed",
+    "steps",
+)
+"""The fields a resumed run must share with the run it continues."""
+AGENT_CONFIGS: dict[str, type[DQNConfig] | type[DDPGConfig] | type[TransferConfig]] = {
+    "dqn": DQNConfig,
+    "ddpg": DDPGConfig,
+    "transfer": TransferConfig,
+}
+"""The agents by name, with their hyperparameter classes (``TrainConfig.dqn`` / ``.ddpg`` /
+``.transfer``)."""
+RL_AGENTS = ("dqn", "ddpg")
+EVAL_SEED_BASE = 1_000_000
+"""Evaluation episodes during training use seeds from here on: held out from training resets."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Train a policy on a task and domain: DQN (discrete actions) or DDPG (continuous) by RL,
+    or the sim-to-real pipeline (teacher, perception, distilled student) with --agent transfer."""
+
+    out: Path
+    """Run directory (created; an existing run needs --resume)."""
+    task: str = "reach-3dof"
+    """Registered task."""
+    agent: Literal["dqn", "ddpg", "transfer"] = "dqn"
+    """dqn (discrete action set), ddpg (continuous actions), or transfer (--transfer.*)."""
+    domain: str = "sim"
+    """Training domain (name, appearance file or readings:WORLD)."""
+    steps: int = 100_000
+    """Env steps in total (summed over parallel envs)."""
+    time_limit: float = 0.0
+    """Wall-clock seconds this invocation may train (0: no limit), counted from the start of
+    ``reach train``: the run then stops after the step under way with a final evaluation and
+    checkpoint, as it does at --steps. The schedules still span --steps, so ``--resume`` can
+    finish the run (with a limit of its own)."""
+    seed: int = 0
+    """Seed of networks, exploration and env resets."""
+    obs_mode: Literal["pixels", "state"] = "pixels"
+    """pixels or state observations."""
+    image_size: int = 64
+    """Observation size for pixels."""
+    frame_stack: int = 1
+    """Pixels: the agent sees its last N frames on the channel axis (padded at an episode's
+    start with its first), as DrQ does for the torque-driven dm_control reacher, whose
+    velocities one image does not show; the replay keeps one frame per step. 1: one frame."""
+    action_repeat: int | None = None
+    """dm_control tasks: physics control steps per env step (default: the task's preset, 2).
+    An episode keeps the suite's 1,000 control steps; --steps counts env steps."""
+    reward: Literal["dense", "progress", "sparse", "dmc"] | None = None
+    """Reward kind (default: the task's preset; see reach.sim.task)."""
+    step_cost: float | None = None
+    """Arm tasks: reward subtracted on every step; default: the task's preset (0)."""
+    idle_penalty: float | None = None
+    """Arm tasks: reward subtracted on a step that moves no joint (a hold, or a push against a
+    joint limit); default: the task's preset (0)."""
+    num_envs: int = 1
+    """Parallel envs; more than one runs them in worker processes so rendering overlaps learning."""
+    pretrain_workers: int = 0
+    """Processes rendering the rooms of the supervised start (``--dqn.pretrain-episodes``);
+    0: one per usable core (one in a sweep trial of one CPU). The frames are the same for
+    any number."""
+    eval_every: int = 10_000
+    """Env steps between greedy evaluations on held-out seeds."""
+    eval_episodes: int = 20
+    """Episodes per evaluation."""
+    checkpoint_every: int = 10_000
+    """Env steps between checkpoints (latest.pt and step_N.pt)."""
+    keep_checkpoints: int = 3
+    """Periodic checkpoints kept (latest.pt is always kept)."""
+    sample_frames: int = 8
+    """Observation frames saved to samples/ (and train.rrd) over the run."""
+    resume: bool = False
+    """Continue the run in --out from checkpoints/latest.pt."""
+    exact_resume: bool = False
+    """Also checkpoint the replay memory, each env's episode state and the loop's counters
+    (checkpoints/exact_N.npz), so that a resumed run continues exactly as the uninterrupted
+    run would have: same metrics, weights and evaluations. Costs disk about the size of the
+    replay memory at each checkpoint (only the newest is kept)."""
+    device: str = "auto"
+    """auto (CUDA when present), cpu or cuda."""
+    progress: bool = True
+    """Show a progress bar."""
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    """DQN hyperparameters."""
+    ddpg: DDPGConfig = field(default_factory=DDPGConfig)
+    """DDPG hyperparameters."""
+    transfer: TransferConfig = field(default_factory=TransferConfig)
+    """The sim-to-real pipeline's hyperparameters (--agent transfer)."""
+
+    def validate(self) -> None:
+        """Refuse bad values before anything is created, naming the field."""
+        get_task(self.task)
+        check_domain(self.domain)
+        if self.agent not in AGENT_CONFIGS:
+            raise ValueError(f"unknown agent {self.agent!r}; valid: {', '.join(sorted(AGENT_CONFIGS))}")
+        for name in ("steps", "num_envs", "eval_every", "eval_episodes", "checkpoint_every", "image_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
+        if not self.time_limit >= 0:
+            raise ValueError(f"time_limit: seconds, 0 or more, got {self.time_limit}")
+        if self.frame_stack < 1:
+            raise ValueError(f"frame_stack: must be at least 1, got {self.frame_stack}")
+        if self.frame_stack > 1:
+            if self.obs_mode != "pixels":
+                raise ValueError("frame_stack: stacks image frames; state observations have none")
+            if self.agent == "dqn" and self.dqn.pretrain_episodes:
+                raise ValueError("frame_stack: the supervised start (--dqn.pretrain-episodes) fits one frame")
+        if self.keep_checkpoints < 0 or self.sample_frames < 0 or self.pretrain_workers < 0:
+            raise ValueError("keep_checkpoints, sample_frames and pretrain_workers must be >= 0")
+        arm = isinstance(get_task(self.task).config, ArmTaskConfig)
+        for name in ARM_REWARD_TERMS:
+            if getattr(self, name) is not None and not arm:
+                raise ValueError(f"{name}: only for the arm tasks, not {self.task!r}")
+        if self.action_repeat is not None and arm:  # its range is the task config's to check
+            raise ValueError(
+                f"action_repeat: only for the dm_control tasks; {self.task!r} moves its joints "
+                "by a fixed step per action (its preset's joint_step and max_joint_change)"
+            )
+        pick_device(self.device)
+        self.agent_config.validate()
+        if self.agent == "transfer":
+            self._validate_transfer()
+        elif self.agent_config.aux_weight > 0:
+            # refused here, before the run directory is created (the agents refuse these too)
+            if self.obs_mode != "pixels":
+                raise ValueError(needs_images(self.agent))
+            if self.agent == "dqn":
+                self.dqn.aux_dim(task_joints(self.task))
+        make_env(self.task, **self.env_kwargs()).close()  # env arguments (e.g. reward) checked here
+
+    def _validate_transfer(self) -> None:
+        if not isinstance(get_task(self.task).config, ArmTaskConfig):
+            raise ValueError(
+                f"agent transfer: its teachers see the arm's state; {self.task!r} is not an arm task"
+            )
+        if self.obs_mode != "pixels" or self.frame_stack != 1 or self.num_envs != 1:
+            raise ValueError(
+                "agent transfer: learns from single pixel frames (obs_mode pixels, frame_stack 1, num_envs 1)"
+            )
+        if self.time_limit:
+            raise ValueError("time_limit: for the RL agents; a transfer run's stages are set by --transfer.*")
+        from reach.training.teachers import load_teacher
+
+        load_teacher(self.transfer.teacher, self.task, self.action_mode)
+
+    @property
+    def agent_config(self) -> DQNConfig | DDPGConfig | TransferConfig:
+        """The chosen agent's hyperparameters."""
+        return {"dqn": self.dqn, "ddpg": self.ddpg, "transfer": self.transfer}[self.agent]
+
+    def render_workers(self) -> int:
+        """Processes for the supervised start's rendering (``pretrain_workers``, 0: auto)."""
+        return self.pretrain_workers or usable_cores()
+
+    @property
+    def action_mode(self) -> str:
+        """discrete for DQN, continuous for DDPG, ``--transfer.actions`` for transfer."""
+        return action_mode_of(dataclasses.asdict(self))
+
+    def to_json(self) -> dict[str, Any]:
+        """Every field, JSON-able (what config.json holds, less its schema version)."""
+        return json.loads(json.dumps(dataclasses.asdict(self), default=str))
+
+    def env_kwargs(self, domain: str | None = None) -> dict[str, Any]:
+        """Env arguments of this run, in its training domain or in ``domain``."""
+        return env_kwargs_from(dataclasses.asdict(self), domain or self.domain)
+
+    def build_agent(self, obs_space: gym.spaces.Space, action_space: gym.spaces.Space) -> DQN | DDPG:
+        """The configured agent for these spaces, on the configured device."""
+        device = pick_device(self.device)
+        return build_agent(
+            self.agent_config, self.task, obs_space, action_space, self.steps, device, self.seed
+        )
+
+
+def env_kwargs_from(config: dict[str, Any], domain: str) -> dict[str, Any]:
+    """Env arguments of a run's configuration (a migrated ``config.json``), in ``domain``."""
+    kwargs: dict[str, Any] = {
+        "obs_mode": config["obs_mode"],
+        "action_mode": action_mode_of(config),
+        "domain": domain,
+        "image_size": config["image_size"],
+    }
+    for name in ("reward", "action_repeat", *ARM_REWARD_TERMS):
+        if config.get(name) is not None:
+            kwargs[name] = config[name]
+    if config["frame_stack"] > 1:
+        kwargs["frame_stack"] = config["frame_stack"]
+    return kwargs
+
+
+def action_mode_of(config: dict[str, Any]) -> str:
+    """The action mode of a run's configuration: DQN's discrete, DDPG's continuous, or the
+    transfer run's ``actions``."""
+    if config["agent"] == "transfer":
+        return config["transfer"]["actions"]
+    return "discrete" if config["agent"] == "dqn" else "continuous"
+
+
+def task_joints(task: str) -> int:
+    """The arm's number of joints (0 for a task that is not one of the arm tasks)."""
+    config = get_task(task).config
+    return config.n_joints if isinstance(config, ArmTaskConfig) else 0
+
+
+def build_agent(
+    agent_cfg: DQNConfig | DDPGConfig,
+    task: str,
+    obs_space: gym.spaces.Space,
+    action_space: gym.spaces.Space,
+    steps: int,
+    device: torch.device,
+    seed: int,
+) -> DQN | DDPG:
+    """The agent of ``agent_cfg`` for ``task``'s spaces (training and evaluation alike)."""
+    if isinstance(agent_cfg, DDPGConfig):
+        return DDPG(obs_space, action_space, agent_cfg, steps, device, seed)
+    return DQN(obs_space, action_space, agent_cfg, steps, device, seed, task_joints(task))
+
+
+def agent_config_from(config: dict[str, Any]) -> DQNConfig | DDPGConfig:
+    """The agent hyperparameters of a run's (migrated) configuration."""
+    name = config["agent"]
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in config[name].items()}
+    return AGENT_CONFIGS[name](**values)

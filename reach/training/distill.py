@@ -1,0 +1,212 @@
+"""``reach train --agent transfer``: the sim-to-real pipeline for one seed.
+
+1. The teacher (the scripted planner, or a state agent) plays ``rooms`` episodes in the
+   training domain, each in a room of its own; ``frames_per_room`` frames of each are
+   rendered in worker processes with their labels: the true state, the named keypoints'
+   pixels and the teacher's action (:mod:`reach.training.supervised`).
+2. One network is fitted to them (:mod:`reach.training.fit`): its state head and keypoints
+   are the perception module, its action head the student's start (behaviour cloning).
+3. DAgger: in each of ``dagger_rounds`` rounds the student drives ``dagger_rooms`` episodes
+   (the teacher's action taken instead at a step with probability ``dagger_beta``, halved
+   each round), every visited frame labelled by the teacher on the true state; the frames
+   join the data set and the network is fitted again on all of it.
+
+After the first fit and after each round the run is checkpointed and evaluated on the
+held-out training seeds (``eval/student_*`` and ``eval/modular_*``). An interrupted run
+resumes after its last finished stage: the frames of earlier stages are collected again
+from their seeds and, for the DAgger rounds, the student weights that drove them (kept in
+the checkpoint), so they are the same frames.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from reach.agents.runtime import set_threads
+from reach.agents.student import build_network
+from reach.agents.transfer import network_arguments
+from reach.eval.rollout import rollout, success_summary
+from reach.sim import make_env
+from reach.training.config import EVAL_SEED_BASE, TrainConfig, task_joints
+from reach.training.fit import FitConfig, fit
+from reach.training.resume import prepare_run
+from reach.training.rundir import SCHEMA_VERSION, RunDir
+from reach.training.supervised import Frames, collect_frames, episode_seeds_for
+
+TEACHER_STREAM = 1
+"""Seed stream of the teacher's episodes; DAgger round ``r`` uses stream ``2 + r``."""
+
+
+class Distillation:
+    """One transfer run: its network, data set and stage counter."""
+
+    def __init__(self, cfg: TrainConfig, run: RunDir, state: dict[str, Any] | None) -> None:
+        self.cfg, self.tcfg, self.run = cfg, cfg.transfer, run
+        run.checkpoints.mkdir(parents=True, exist_ok=True)
+        run.write_config(cfg.to_json())
+        self.threads = set_threads(0)
+        self.arguments = network_arguments(cfg.image_size, task_joints(cfg.task), cfg.transfer)
+        torch.manual_seed(cfg.seed)
+        self.net = build_network(self.arguments)
+        self.stage, self.updates, self.round_nets = 0, 0, []
+        if state is not None:
+            saved = state["agent_state"]
+            self.net.load_state_dict(saved["net"])
+            self.stage, self.updates = int(saved["stage"]), int(state["step"])
+            self.round_nets = list(saved["round_nets"])
+            run.truncate_metrics(self.updates)
+        self.data: Frames | None = None
+        self.last: dict[str, Any] = {}
+
+    def train(self) -> dict[str, Any]:
+        """Run the stages not yet done; returns the last evaluation."""
+        cfg, tcfg = self.cfg, self.tcfg
+        print(
+            f"reach train: transfer on {cfg.task}/{cfg.domain} ({tcfg.actions} actions, "
+            f"teacher {tcfg.teacher}), "
+            f"{tcfg.rooms} rooms, {tcfg.dagger_rounds} DAgger rounds, {self.threads} torch thread(s)"
+            + (f"; resuming after stage {self.stage}" if self.stage else "")
+        )
+        started = time.perf_counter()
+        self.data = self.collect(
+            "teacher", episode_seeds_for(cfg.seed, tcfg.rooms, TEACHER_STREAM), None, 0.0
+        )
+        if self.stage == 0:
+            self.fit(tcfg.updates, "fit")
+            self.finish_stage(started)
+        for r in range(tcfg.dagger_rounds):
+            beta = tcfg.dagger_beta * 0.5**r
+            seeds = episode_seeds_for(cfg.seed, tcfg.dagger_rooms, TEACHER_STREAM + 1 + r)
+            driver = self.round_nets[r] if r < len(self.round_nets) else self.student_state()
+            frames = self.collect(f"dagger {r + 1}", seeds, driver, beta)
+            self.data = self.data.extend(frames)
+            if self.stage > r + 1:
+                continue  # this round was fitted before the interruption: its frames are back
+            if r == len(self.round_nets):
+                self.round_nets.append(driver)
+            self.run.log(
+                {
+                    "step": self.updates,
+                    "dagger/round": r + 1,
+                    "dagger/student_success": float(frames.success.mean()),
+                }
+            )
+            self.fit(tcfg.dagger_updates, f"dagger {r + 1}")
+            self.finish_stage(started)
+        print(f"done: {self.stage} stages, {self.updates} updates; last eval {self.last}")
+        return self.last
+
+    def student_state(self) -> dict[str, Any]:
+        """The network's weights as the driving student (a copy)."""
+        return {k: v.clone() for k, v in self.net.state_dict().items()}
+
+    def collect(self, what: str, seeds: np.ndarray, driver: dict[str, Any] | None, beta: float) -> Frames:
+        """Labelled frames of episodes on ``seeds``: the teacher drives, or the student with
+        ``driver``'s weights."""
+        cfg, tcfg = self.cfg, self.tcfg
+        started = time.perf_counter()
+        student = None if driver is None else (self.arguments, driver)
+        frames = tcfg.frames_per_room if driver is None else tcfg.dagger_frames
+        with tqdm(total=len(seeds), desc=f"{what}: render", unit="ep", disable=not cfg.progress) as bar:
+            data = collect_frames(
+                cfg.task,
+                cfg.env_kwargs(),
+                seeds,
+                frames,
+                tcfg.explore if driver is None else 0.0,
+                int(seeds[0]),
+                cfg.render_workers(),
+                tcfg.teacher,
+                student,
+                beta,
+                bar.update,
+            )
+        key = what.replace(" ", "")
+        self.run.log(
+            {
+                "step": self.updates,
+                f"collect/{key}_frames": len(data),
+                f"collect/{key}_seconds": time.perf_counter() - started,
+            }
+        )
+        return data
+
+    def fit(self, updates: int, what: str) -> None:
+        """Fit the network on every frame gathered so far."""
+        cfg, tcfg = self.cfg, self.tcfg
+        fit_cfg = FitConfig(
+            updates=updates,
+            batch_size=tcfg.batch_size,
+            learning_rate=tcfg.learning_rate,
+            shift_pad=tcfg.shift_pad,
+            jitter=tcfg.jitter,
+            action_weight=tcfg.action_weight,
+        )
+        bar = tqdm(total=updates, desc=f"{what}: fit", unit="batch", disable=not cfg.progress)
+        logged = self.updates
+
+        def tick(i: int, losses: dict[str, float]) -> None:
+            bar.update(1)
+            if (i + 1) % 500 == 0:
+                bar.set_postfix({k: f"{v:.4f}" for k, v in losses.items()})
+                self.run.log({"step": logged + i + 1, **{f"loss/{k}": v for k, v in losses.items()}})
+
+        started = time.perf_counter()
+        try:
+            fit(self.net, self.data, fit_cfg, cfg.seed * 7919 + self.stage, tcfg.discrete, tick)
+        finally:
+            bar.close()
+        self.updates += updates
+        self.run.log(
+            {"step": self.updates, f"fit/{what.replace(' ', '')}_seconds": time.perf_counter() - started}
+        )
+
+    def finish_stage(self, started: float) -> None:
+        """Evaluate on the held-out training seeds, then checkpoint."""
+        self.stage += 1
+        self.last = self.evaluate()
+        self.run.log(
+            {
+                "step": self.updates,
+                **{f"eval/{k}": v for k, v in self.last.items()},
+                "train/seconds": time.perf_counter() - started,
+            }
+        )
+        payload = {
+            "config": {"schema_version": SCHEMA_VERSION, **self.cfg.to_json()},
+            "agent_state": {"net": self.net.state_dict(), "stage": self.stage, "round_nets": self.round_nets},
+            "step": self.updates,
+            "episodes": 0,
+        }
+        self.run.save(payload, self.updates, self.cfg.keep_checkpoints)
+
+    @torch.no_grad()
+    def evaluate(self) -> dict[str, float]:
+        """Success of the student and of the modular policy on the held-out training seeds."""
+        from reach.eval.policy import transfer_policy
+
+        cfg = self.cfg
+        env = make_env(cfg.task, **cfg.env_kwargs())
+        out = {}
+        try:
+            seeds = range(EVAL_SEED_BASE, EVAL_SEED_BASE + cfg.eval_episodes)
+            for kind in ("student", "modular"):
+                act = transfer_policy(self.net, cfg.to_json(), kind)
+                summary = success_summary(rollout(env, act, seeds))
+                out.update({f"{kind}_{k}": v for k, v in summary.items()})
+        finally:
+            env.close()
+        self.net.eval()
+        return out
+
+
+def train_transfer(cfg: TrainConfig) -> dict[str, Any]:
+    """``reach train --agent transfer``: validate, open the run directory, run the stages."""
+    cfg.validate()
+    run, state = prepare_run(cfg)
+    return Distillation(cfg, run, state).train()

@@ -1,0 +1,101 @@
+"""The supervised fit of a perception network on labelled frames: state regression, the named
+keypoints (their soft-argmax positions and their maps against a Gaussian at each label),
+and for a student the teacher's actions, under colour jitter and a small random shift, with Adam on
+a cosine learning-rate schedule (``torch.optim.lr_scheduler.CosineAnnealingLR``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from reach.agents.perception import KEYPOINT_WEIGHT, PerceptionNet, heatmap_loss, keypoint_loss, state_loss
+from reach.agents.runtime import adam
+from reach.training.supervised import Frames
+from reach.vision.augment import color_jitter, random_shift_hwc_moved
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """One supervised fit."""
+
+    updates: int
+    batch_size: int = 128
+    learning_rate: float = 1e-3
+    shift_pad: int = 2
+    jitter: float = 0.2
+    action_weight: float = 1.0
+    """Weight of the imitation loss against the state loss (students only)."""
+
+
+def augment(
+    images: torch.Tensor, cfg: FitConfig, generator: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Colour jitter and a random shift of a uint8 ``(B, H, W, 3)`` batch; the batch and how
+    far each image moved ``(B, 2)`` in pixels (x, y)."""
+    if cfg.jitter > 0:
+        chw = color_jitter(images.permute(0, 3, 1, 2), cfg.jitter, cfg.jitter, cfg.jitter, generator)
+        images = chw.permute(0, 2, 3, 1)
+    return random_shift_hwc_moved(images.contiguous(), cfg.shift_pad, generator)
+
+
+def action_loss(out: torch.Tensor, labels: torch.Tensor, discrete: bool) -> torch.Tensor:
+    """Cross-entropy with the teacher's discrete actions, or the squared error of the tanh
+    of the outputs against its continuous ones."""
+    if discrete:
+        return F.cross_entropy(out, labels.long())
+    return F.mse_loss(torch.tanh(out), labels.float())
+
+
+def fit(
+    net: PerceptionNet,
+    frames: Frames,
+    cfg: FitConfig,
+    seed: int,
+    discrete: bool = True,
+    on_update: Callable[[int, dict[str, float]], None] | None = None,
+) -> dict[str, float]:
+    """Fit ``net`` to ``frames`` for ``cfg.updates`` batches drawn with ``seed``; returns the
+    mean losses of the last 100 batches. ``on_update(i, losses)`` after each batch."""
+    if len(frames) == 0:
+        raise ValueError("fit: no frames to fit")
+    generator = torch.Generator().manual_seed(seed)
+    optimizer = adam(net.parameters(), lr=cfg.learning_rate)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(1, cfg.updates))
+    images = torch.from_numpy(frames.images)
+    states = torch.from_numpy(frames.states)
+    actions = torch.from_numpy(frames.actions)
+    pixels = torch.from_numpy(frames.pixels)
+    recent: list[dict[str, float]] = []
+    net.train()
+    for i in range(cfg.updates):
+        idx = torch.randint(len(frames), (cfg.batch_size,), generator=generator)
+        batch, shift = augment(images[idx], cfg, generator)
+        predicted, out, points = net(batch)
+        moved = pixels[idx] + shift[:, None, :]
+        losses = {
+            "state": state_loss(predicted, states[idx], net.n_joints),
+            "keypoints": keypoint_loss(net, points, moved),
+            "heatmap": heatmap_loss(net, net.last_maps, moved),
+        }
+        if out is not None:
+            losses["action"] = action_loss(out, actions[idx], discrete)
+        loss = (
+            losses["state"]
+            + KEYPOINT_WEIGHT * losses["keypoints"]
+            + losses["heatmap"]
+            + cfg.action_weight * losses.get("action", 0.0)
+        )
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        schedule.step()
+        values = {k: float(v.detach()) for k, v in losses.items()}
+        recent = [*recent[-99:], values]
+        if on_update is not None:
+            on_update(i, values)
+    net.eval()
+    return {k: float(np.mean([r[k] for r in recent])) for k in recent[0]}

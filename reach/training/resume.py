@@ -1,0 +1,127 @@
+"""Resume: which checkpoint a run continues from, refused unless it was trained with the same
+settings, and the ``--exact-resume`` state (replay memory, env episodes, loop counters).
+
+``--resume`` restores the step count, networks, optimisers, exploration schedule and RNG
+state from ``checkpoints/latest.pt`` and drops metrics lines past it, so no step is logged
+twice. Without ``--exact-resume`` the replay memory is not checkpointed (a 100k-frame
+buffer of 64x64 images is 1.2 GB): it refills for ``learning_starts`` steps and the envs
+start new episodes. With it, the replay memory, every env's episode state and the loop's
+counters are saved too (``checkpoints/exact_N.npz``, plain arrays loaded without pickle),
+and a resumed run is step for step the run that was not interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from reach.agents.replay import ReplayBuffer
+from reach.sim.vector import get_env_states
+from reach.training.checkpoint import CheckpointError, check_compatible
+from reach.training.config import AGENT_KEYS, TrainConfig
+from reach.training.rundir import RunDir
+
+
+def check_agent_hyperparameters(saved: dict[str, Any], current: dict[str, Any], path: Path) -> None:
+    """Refuse to resume with other agent hyperparameters than the (migrated) checkpoint's.
+
+    Flags left out on the command line take today's defaults, which may differ from those
+    the run was started with; continuing silently with them would change the learner.
+    """
+    agent = current["agent"]
+    before = saved.get(agent, {})
+    diffs = [
+        f"--{agent}.{k.replace('_', '-')} was {before[k]!r}, now {v!r}"
+        for k, v in current[agent].items()
+        if k in before and before[k] != v
+    ]
+    if diffs:
+        raise CheckpointError(
+            f"checkpoint {path} was trained with other {agent} hyperparameters ({'; '.join(diffs)}); "
+            "pass the run's own values to resume it"
+        )
+
+
+def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
+    """The checkpoint ``cfg.out`` resumes from (``None``: killed before its first one, so it
+    starts again with the configuration it had), refused unless it was trained with
+    ``cfg``'s settings. Reads only: nothing is written."""
+    run = RunDir(cfg.out)
+    if run.latest.exists():
+        source, state = run.latest, run.load_latest()
+        saved = state["config"]
+    elif run.config.exists():
+        # Killed before its first checkpoint (during the supervised start, say): nothing
+        # to continue from, so the run starts again, with the configuration it had.
+        source, state = run.config, None
+        saved = run.read_config()
+    else:
+        raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
+    current = cfg.to_json()
+    check_compatible(saved, current, AGENT_KEYS, source)
+    check_agent_hyperparameters(saved, current, source)
+    return state
+
+
+def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
+    """Open the run directory to write: the checkpoint to resume from, or refuse to overwrite
+    a run without --resume."""
+    run = RunDir(cfg.out)
+    if cfg.out.exists() and not cfg.out.is_dir():
+        raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
+    if cfg.resume:
+        state = resume_state(cfg)
+        if state is None:
+            print(f"reach train: {cfg.out} has no checkpoint yet; starting it again from step 0")
+            run.truncate_metrics(-1)
+        return run, state
+    if run.started:
+        raise FileExistsError(
+            f"out: {cfg.out} already holds a run; pass --resume to continue it or choose another --out"
+        )
+    return run, None
+
+
+def is_finished(cfg: TrainConfig) -> bool:
+    """Whether ``cfg.out`` holds a run trained to the end of ``cfg``: to ``steps`` for the RL
+    agents, through its last DAgger round for a transfer run."""
+    run = RunDir(cfg.out)
+    if not run.latest.is_file():
+        return False
+    state = run.load_latest()
+    if cfg.agent == "transfer":
+        return int(state["agent_state"]["stage"]) >= 1 + cfg.transfer.dagger_rounds
+    return int(state["step"]) >= cfg.steps
+
+
+def exact_state(
+    replay: ReplayBuffer, envs: gym.vector.VectorEnv, obs: np.ndarray, loop: dict[str, Any]
+) -> dict[str, np.ndarray]:
+    """What ``--exact-resume`` adds to a checkpoint, as plain arrays (JSON for the rest)."""
+    loop = {**loop, "envs": get_env_states(envs)}
+    return {
+        **replay.state_arrays(),
+        "loop/obs": obs,
+        "loop/torch_rng": torch.get_rng_state().numpy(),
+        "loop/json": np.array(json.dumps(loop)),
+    }
+
+
+def load_exact(run: RunDir, step: int) -> dict[str, Any] | None:
+    """The ``--exact-resume`` state of ``step`` (``None``, said in one line, when there is none)."""
+    path = run.exact(step)
+    if not path.is_file():
+        print(f"no exact state for step {step} ({path.name}): resuming with an empty replay memory")
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+        arrays["loop"] = json.loads(str(arrays.pop("loop/json")))
+    except (OSError, ValueError, KeyError) as exc:
+        raise CheckpointError(f"exact state {path} is corrupt: {exc}") from exc
+    return arrays

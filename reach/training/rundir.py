@@ -1,0 +1,234 @@
+"""The run directory: the only code that knows its layout.
+
+::
+
+    RUN/config.json        the resolved configuration, every field, with its schema_version
+    RUN/metrics.jsonl      one JSON object per line, always with "step"
+    RUN/checkpoints/       latest.pt and step_N.pt (written atomically; exact_N.npz with
+                           --exact-resume)
+    RUN/samples/           observation frames logged during training (PNG)
+    RUN/train.rrd          rerun recording of the scalars and sample frames, rebuilt from
+                           metrics.jsonl and samples/ at each checkpoint
+
+Old runs: config.json carries ``schema_version``. A run written before it existed is
+version 1 and is read through :func:`migrate`, which fills each field a version-1 run
+could lack with the value it meant then (not today's default, which would build another
+network than the one in its checkpoints). A run of a newer version than this code knows is
+refused, naming both versions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
+from reach.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+
+SCHEMA_VERSION = 2
+"""The version of config.json this code writes."""
+
+_V1_RUN_VALUES: dict[str, Any] = {"frame_stack": 1, "action_repeat": None}
+_V1_AGENT_VALUES: dict[str, dict[str, Any]] = {
+    "dqn": {
+        "munchausen_alpha": 0.0,
+        "encoder": "conv",
+        "feature_dim": 0,
+        "aux_weight": 0.0,
+        "aux_links": False,
+        "pretrain_episodes": 0,
+        "freeze_encoder": False,
+        "lr_end_factor": 1.0,
+        "ema_tau": 0.0,
+        "input_norm": False,
+    },
+    "ddpg": {"ema_tau": 0.0, "encoder": "conv", "aux_weight": 0.0, "input_norm": False},
+}
+"""What a version-1 run meant by the fields it may lack: one frame, the task's preset
+action repeat; DQN without Munchausen targets, the flattened conv encoder without a trunk,
+no auxiliary loss, no supervised start, a constant step size, no averaged weights, images
+not standardized; DDPG with the conv encoder, no averaged weights, no auxiliary loss."""
+
+
+def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
+    """A configuration of any known schema version as the current version reads it."""
+    version = config.get("schema_version", 1)
+    if not isinstance(version, int) or not 1 <= version <= SCHEMA_VERSION:
+        raise CheckpointError(
+            f"{source}: schema version {version!r}; this reach reads versions 1 to {SCHEMA_VERSION}"
+        )
+    if version == 1:
+        agent = config.get("agent")
+        config = {**_V1_RUN_VALUES, **config}
+        if agent in _V1_AGENT_VALUES and isinstance(config.get(agent, {}), dict):
+            config[agent] = {**_V1_AGENT_VALUES[agent], **config.get(agent, {})}
+    return {**config, "schema_version": SCHEMA_VERSION}
+
+
+class RunDir:
+    """The files of one run directory."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        self.config = self.root / "config.json"
+        self.metrics = self.root / "metrics.jsonl"
+        self.checkpoints = self.root / "checkpoints"
+        self.samples = self.root / "samples"
+        self.recording = self.root / "train.rrd"
+
+    # -- configuration ------------------------------------------------------------------------
+    def write_config(self, config: dict[str, Any]) -> None:
+        """Write config.json atomically, stamped with :data:`SCHEMA_VERSION`."""
+        atomic_write_json(self.config, {"schema_version": SCHEMA_VERSION, **config})
+
+    def read_config(self) -> dict[str, Any]:
+        """config.json, migrated to the current schema; refused clearly when missing or bad."""
+        if not self.config.is_file():
+            raise FileNotFoundError(f"{self.root} is not a run directory (no config.json)")
+        try:
+            config = json.loads(self.config.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{self.config} is not valid JSON: {exc}") from exc
+        if not isinstance(config, dict):
+            raise ValueError(f"{self.config}: expected a JSON object")
+        return migrate(config, self.config)
+
+    # -- checkpoints --------------------------------------------------------------------------
+    @property
+    def latest(self) -> Path:
+        """The newest checkpoint."""
+        return self.checkpoints / "latest.pt"
+
+    @property
+    def resumable(self) -> bool:
+        """Whether ``--resume`` has something to continue: a checkpoint, or the config.json
+        of a run killed before its first one."""
+        return self.latest.exists() or self.config.exists()
+
+    @property
+    def started(self) -> bool:
+        """Whether the folder already holds (part of) a run."""
+        return self.config.exists() or self.metrics.exists() or self.checkpoints.exists()
+
+    def periodic(self) -> list[Path]:
+        """The periodic checkpoints ``step_N.pt``, oldest step first."""
+        return sorted(self.checkpoints.glob("step_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+
+    def exact(self, step: int) -> Path:
+        """The ``--exact-resume`` state saved with the checkpoint of ``step``."""
+        return self.checkpoints / f"exact_{step}.npz"
+
+    def load_latest(self) -> dict[str, Any]:
+        """The newest checkpoint's payload (its ``config`` migrated)."""
+        state = load_checkpoint(self.latest)
+        if isinstance(state.get("config"), dict):
+            state["config"] = migrate(state["config"], self.latest)
+        return state
+
+    def latest_step(self) -> int | None:
+        """The step of the newest checkpoint, ``None`` without one."""
+        return int(load_checkpoint(self.latest)["step"]) if self.latest.is_file() else None
+
+    def save(
+        self, payload: dict[str, Any], step: int, keep: int, exact: dict[str, Any] | None = None
+    ) -> None:
+        """Write ``step_N.pt`` and ``latest.pt`` (and the exact state first, so that a kill in
+        between leaves the previous pair whole), keep the newest ``keep`` periodic
+        checkpoints and the newest exact state, and rebuild train.rrd."""
+        self.checkpoints.mkdir(parents=True, exist_ok=True)
+        if exact is not None:
+            atomic_write_npz(self.exact(step), exact)
+        save_checkpoint(payload, self.checkpoints / f"step_{step}.pt", self.latest)
+        for old in self.checkpoints.glob("exact_*.npz"):
+            if old != self.exact(step):
+                old.unlink(missing_ok=True)
+        periodic = self.periodic()
+        for old in periodic[: max(0, len(periodic) - keep)]:
+            old.unlink(missing_ok=True)
+        write_recording(self)
+
+    # -- metrics ------------------------------------------------------------------------------
+    def log(self, record: dict[str, Any]) -> None:
+        """Append one metrics line (flushed: a kill loses at most the line being written)."""
+        with self.metrics.open("a", encoding="utf-8") as handle:
+            handle.write(json.dumps(record) + "\n")
+            handle.flush()
+
+    def read_metrics(self) -> list[dict[str, Any]]:
+        """Every whole metrics record (a line cut by a kill is skipped)."""
+        if not self.metrics.exists():
+            return []
+        out = []
+        for line in self.metrics.read_text(encoding="utf-8").splitlines():
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(record, dict):
+                out.append(record)
+        return out
+
+    def last_logged_step(self) -> int:
+        """The newest ``step`` in metrics.jsonl, read from the file's tail (0 before any)."""
+        try:
+            with self.metrics.open("rb") as handle:
+                handle.seek(0, os.SEEK_END)
+                handle.seek(max(0, handle.tell() - 4096))
+                lines = handle.read().decode("utf-8", "replace").splitlines()
+        except FileNotFoundError:
+            return 0
+        for line in reversed(lines):
+            try:
+                return int(json.loads(line)["step"])
+            except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+                continue
+        return 0
+
+    def truncate_metrics(self, step: int) -> None:
+        """Keep only whole records with ``step <= step`` (drops what followed the checkpoint)."""
+        if not self.metrics.exists():
+            return
+        kept = [r for r in self.read_metrics() if r.get("step", -1) <= step]
+        atomic_write_text(self.metrics, "".join(f"{json.dumps(r)}\n" for r in kept))
+
+    def progress_history(self) -> tuple[list[bool], float | None]:
+        """The last 100 training episodes' success and the last greedy success rate logged
+        (None before any evaluation): what a resumed run's progress bar goes on from."""
+        successes: deque[bool] = deque(maxlen=100)
+        evaluated = None
+        for record in self.read_metrics():
+            if "train/success" in record:
+                successes.append(bool(record["train/success"]))
+            if "eval/success_rate" in record:
+                evaluated = float(record["eval/success_rate"])
+        return list(successes), evaluated
+
+    def sample_path(self, step: int) -> Path:
+        """Where the observation frame logged at ``step`` goes."""
+        return self.samples / f"step_{step}.png"
+
+
+def write_recording(run: RunDir) -> None:
+    """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline, each
+    metric sent as one column (this runs at every checkpoint over the whole file)."""
+    import rerun as rr
+
+    from reach.recording import recording
+
+    series: dict[str, tuple[list[int], list[float]]] = {}
+    for record in run.read_metrics():
+        for key, value in record.items():
+            if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
+                steps, values = series.setdefault(key, ([], []))
+                steps.append(int(record["step"]))
+                values.append(float(value))
+    with recording(run.recording, "reach-train") as rec:
+        for key, (steps, values) in series.items():
+            index = rr.TimeColumn("step", sequence=steps)
+            rec.send_columns(key, indexes=[index], columns=rr.Scalars.columns(scalars=values))
+        for png in sorted(run.samples.glob("step_*.png")):
+            rec.set_time("step", sequence=int(png.stem.split("_")[1]))
+            rec.log("samples/observation", rr.EncodedImage(contents=png.read_bytes(), media_type="image/png"))

@@ -1,0 +1,150 @@
+"""Tier 3: a tiny sim-to-real run end to end through the CLI (teacher frames, the fit, a
+DAgger round, checkpoints), its three policies through ``reach eval``, resume after the last
+finished stage, and bad input refused in one line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from reach.cli import main
+
+TINY = [
+    "--agent",
+    "transfer",
+    "--image-size",
+    "48",
+    "--eval-episodes",
+    "2",
+    "--pretrain-workers",
+    "1",
+    "--no-progress",
+    "--transfer.rooms",
+    "6",
+    "--transfer.frames-per-room",
+    "4",
+    "--transfer.updates",
+    "30",
+    "--transfer.batch-size",
+    "8",
+    "--transfer.dagger-rounds",
+    "1",
+    "--transfer.dagger-rooms",
+    "3",
+    "--transfer.dagger-frames",
+    "4",
+    "--transfer.dagger-updates",
+    "20",
+    "--transfer.channels",
+    "8",
+    "16",
+    "--transfer.keypoints",
+    "8",
+    "--transfer.hidden",
+    "32",
+]
+
+
+@pytest.fixture(scope="module")
+def transfer_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("transfer") / "run"
+    assert main(["train", "--out", str(out), *TINY]) == 0
+    return out
+
+
+def _metrics(run: Path) -> list[dict]:
+    return [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_a_tiny_transfer_run_logs_each_stage_and_checkpoints(transfer_run: Path) -> None:
+    metrics = _metrics(transfer_run)
+    keys = set().union(*metrics)
+    assert {"collect/teacher_frames", "collect/dagger1_frames", "dagger/student_success"} <= keys
+    assert {"eval/student_success_rate", "eval/modular_success_rate"} <= keys
+    teacher = next(m["collect/teacher_frames"] for m in metrics if "collect/teacher_frames" in m)
+    assert 6 <= teacher <= 24
+    assert (transfer_run / "checkpoints" / "latest.pt").is_file()
+    assert json.loads((transfer_run / "config.json").read_text())["agent"] == "transfer"
+
+
+@pytest.mark.parametrize("policy", ["student", "modular", "modular-readings"])
+def test_each_policy_of_a_transfer_run_evaluates_through_reach_eval(
+    transfer_run: Path, tmp_path: Path, policy: str
+) -> None:
+    out = tmp_path / f"{policy}.json"
+    args = ["eval", str(transfer_run), "--out", str(out), "--domains", "sim,realistic"]
+    assert main([*args, "--episodes", "2", "--policy", policy, "--no-progress"]) == 0
+    data = json.loads(out.read_text())
+    for entry in data["domains"].values():
+        assert len(entry["per_episode"]) == 2 and 0.0 <= entry["success_rate"] <= 1.0
+        perception = entry["perception"]
+        assert perception["fingertip_px"] >= 0 and perception["target_m"] >= 0
+
+
+def test_resume_after_the_last_stage_adds_nothing(transfer_run: Path) -> None:
+    before = (transfer_run / "metrics.jsonl").read_text()
+    assert main(["train", "--out", str(transfer_run), "--resume", *TINY]) == 0
+    after = _metrics(transfer_run)
+    # the finished stages are not fitted again: no later update step appears
+    assert max(m["step"] for m in after) == max(json.loads(x)["step"] for x in before.splitlines())
+
+
+def test_bad_transfer_input_is_refused_in_one_line(
+    transfer_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    def refused(argv: list[str], words: str) -> None:
+        capsys.readouterr()
+        assert main(argv) != 0
+        err = capsys.readouterr().err.strip()
+        assert words in err and "Traceback" not in err, err
+
+    state = tmp_path / "state"
+    refused(["train", "--out", str(tmp_path / "a"), *TINY, "--transfer.teacher", str(state)], "holds no run")
+    assert not (tmp_path / "a").exists()
+    assert (
+        main(
+            [
+                "train",
+                "--out",
+                str(state),
+                "--agent",
+                "ddpg",
+                "--obs-mode",
+                "state",
+                "--steps",
+                "50",
+                "--eval-every",
+                "50",
+                "--checkpoint-every",
+                "50",
+                "--eval-episodes",
+                "1",
+                "--no-progress",
+                "--ddpg.learning-starts",
+                "20",
+                "--ddpg.buffer-size",
+                "100",
+                "--ddpg.batch-size",
+                "8",
+            ]
+        )
+        == 0
+    )
+    refused(
+        ["train", "--out", str(tmp_path / "b"), *TINY, "--transfer.teacher", str(state)], "continuous actions"
+    )
+    refused(["train", "--out", str(tmp_path / "c"), *TINY, "--frame-stack", "2"], "single pixel frames")
+    # a checkpoint of this run scored as another run's (another image size) is refused by name
+    other = tmp_path / "other"
+    assert (
+        main(["train", "--out", str(other), *TINY, "--image-size", "40", "--transfer.dagger-rounds", "0"])
+        == 0
+    )
+    checkpoint = str(transfer_run / "checkpoints" / "latest.pt")
+    refused(
+        ["eval", str(other), "--checkpoint", checkpoint, "--out", str(tmp_path / "e.json"), "--no-progress"],
+        "image_size",
+    )
+    refused(["eval", str(transfer_run), "--policy", "greedy", "--out", str(tmp_path / "f.json")], "offers")
