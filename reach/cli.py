@@ -21,6 +21,7 @@ from reach.eval.harness import EvalConfig
 from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
 from reach.eval.study import StudyConfig
+from reach.lifetime import RunStoppedError
 from reach.sweep import SweepConfig
 from reach.training.config import TrainConfig
 from reach.vision.frames import FramesConfig
@@ -96,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, FileExistsError) as exc:
         print(f"reach: error: {exc}", file=sys.stderr)
         return 2
+    except RunStoppedError as exc:
+        print(f"reach: {exc}", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
         print("reach: interrupted; checkpoints are kept (--resume, or run the sweep again)", file=sys.stderr)
         return 130

@@ -53,6 +53,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import math
 import os
 import socket
 import time
@@ -271,8 +272,8 @@ def load_sweep(path: Path) -> SweepSpec:
         raise _fail(path, f"exact_resume must be true or false, got {exact!r}")
     res = _overrides(path, Resources, data.get("resources", {}), "resources", set())
     resources = Resources(**res)
-    if resources.cpus <= 0 or resources.gpu < 0:
-        raise _fail(path, f"resources: cpus must be > 0 and gpu >= 0, got {resources}")
+    if not (resources.cpus > 0 and resources.gpu >= 0 and math.isfinite(resources.cpus + resources.gpu)):
+        raise _fail(path, f"resources: cpus must be finite and > 0, gpu finite and >= 0, got {resources}")
     train_table = dict(data.get("train", {}))
     nested = {k: train_table.pop(k) for k in AGENT_CONFIGS if k in train_table}
     train = _overrides(path, TrainConfig, train_table, "train", _RESERVED | set(AGENT_CONFIGS))

@@ -23,6 +23,7 @@ from reach.eval.policy import PerceptionProbe, check_policy, policy_for
 from reach.eval.rollout import arm_record, rollout
 from reach.eval.stats import mean_interval, paired_records, wilson_interval
 from reach.io import atomic_write_json
+from reach.lifetime import die_with_parent
 from reach.training.checkpoint import CheckpointError, load_checkpoint
 from reach.training.config import env_kwargs_from
 from reach.training.rundir import RunDir, migrate
@@ -160,7 +161,9 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
             results.append(run_chunk(*a))
             bar.update(len(a[4]))
     else:
-        with ProcessPoolExecutor(cfg.workers, mp_context=mp.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(
+            cfg.workers, mp_context=mp.get_context("spawn"), initializer=die_with_parent
+        ) as pool:
             futures = [pool.submit(run_chunk, *a) for a in args]
             for future in futures:  # in submission order: results independent of scheduling
                 results.append(future.result())

@@ -17,6 +17,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from reach.lifetime import die_with_parent
 from reach.sim import make_env
 
 Episode = tuple[int, list[Any]]
@@ -138,7 +139,9 @@ def render_in_workers(
         finally:
             env.close()
         return
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(
+        workers, mp_context=mp.get_context("spawn"), initializer=die_with_parent
+    ) as pool:
         futures = [
             pool.submit(render_episodes, task, env_kwargs, p, f) for p, f in zip(chunks, kept, strict=True)
         ]

@@ -18,6 +18,7 @@ import functools
 import itertools
 import multiprocessing as mp
 import os
+import signal
 import traceback
 from collections.abc import Callable, Sequence
 from multiprocessing import shared_memory
@@ -29,6 +30,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from reach.cores import core_ids, machine_cores
+from reach.lifetime import die_with_parent
 from reach.sim.registry import get_task
 from reach.sim.stack import make_stacked, restore_stack
 
@@ -115,6 +117,9 @@ def _worker(
     dtype: str,
     cpu: int | None,
 ) -> None:
+    die_with_parent()
+    # Ctrl-C reaches the whole process group: the parent stops the run and closes the workers
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if cpu is not None:
         # Pinned: the scheduler otherwise migrates renderers between cores at each wake-up.
         os.sched_setaffinity(0, {cpu})
@@ -160,8 +165,8 @@ def _worker(
                 return
             else:
                 raise RuntimeError(f"unknown command {command!r}")
-    except (KeyboardInterrupt, EOFError):
-        return
+    except (KeyboardInterrupt, EOFError, BrokenPipeError, ConnectionResetError):
+        return  # the parent is gone or stopping: nothing to answer
     except Exception:
         pipe.send(("error", traceback.format_exc()))
     finally:

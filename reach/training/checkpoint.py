@@ -1,4 +1,6 @@
-"""Checkpoints: torch files loaded with ``weights_only=True``, written atomically."""
+"""Checkpoints: torch files loaded with ``weights_only=True``, written atomically, and
+verified before use: every member of the archive must pass its CRC and every floating-point
+tensor must be finite, so bytes damaged on disk are refused by name, never trained on."""
 
 from __future__ import annotations
 
@@ -29,16 +31,52 @@ def save_checkpoint(payload: dict[str, Any], *paths: Path) -> None:
         atomic_write_bytes(path, data)
 
 
+def _verify_archive(path: Path) -> None:
+    """Refuse an archive that is not a zip or holds a member that fails its CRC."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise CheckpointError(f"checkpoint {path} is corrupt or not a reach checkpoint: {exc}") from exc
+    except (RuntimeError, ValueError, zipfile.LargeZipFile) as exc:  # a damaged member header
+        raise CheckpointError(f"checkpoint {path} is damaged: {exc}") from exc
+    if bad is not None:
+        raise CheckpointError(f"checkpoint {path} is damaged: its member {bad} fails its CRC check")
+
+
+def _non_finite(value: Any, where: str = "") -> str | None:
+    """The first place in a payload holding a floating-point tensor with NaN or infinity."""
+    if isinstance(value, torch.Tensor):
+        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            return where or "(top level)"
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            found = _non_finite(v, f"{where}.{k}" if where else str(k))
+            if found:
+                return found
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            found = _non_finite(v, f"{where}[{i}]")
+            if found:
+                return found
+    return None
+
+
 def load_checkpoint(path: Path) -> dict[str, Any]:
-    """Load a checkpoint safely (no arbitrary pickles) or refuse it with a clear message."""
+    """Load a checkpoint safely (no arbitrary pickles) after verifying it, or refuse it with
+    a clear message."""
     if not path.is_file():
         raise CheckpointError(f"checkpoint not found: {path}")
+    _verify_archive(path)
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError, OSError) as exc:
         raise CheckpointError(f"checkpoint {path} is corrupt or not a reach checkpoint: {exc}") from exc
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path} is not a reach checkpoint (format {FORMAT})")
+    bad = _non_finite(data.get("agent_state"), "agent_state")
+    if bad:
+        raise CheckpointError(f"checkpoint {path} is damaged: {bad} holds NaN or infinite values")
     return data
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -46,6 +47,17 @@ AGENT_CONFIGS: dict[str, type[DQNConfig] | type[DDPGConfig] | type[TransferConfi
 RL_AGENTS = ("dqn", "ddpg")
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes during training use seeds from here on: held out from training resets."""
+
+
+def check_finite(values: dict[str, Any], prefix: str = "") -> None:
+    """Refuse NaN or infinity in any number of a configuration, naming the field: a NaN
+    compares false with every bound, so range checks alone let it through."""
+    for key, value in values.items():
+        where = f"{prefix}{key}"
+        if isinstance(value, dict):
+            check_finite(value, where + ".")
+        elif isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"{where}: must be a finite number, got {value}")
 
 
 @dataclass(frozen=True)
@@ -124,6 +136,7 @@ class TrainConfig:
 
     def validate(self) -> None:
         """Refuse bad values before anything is created, naming the field."""
+        check_finite(dataclasses.asdict(self))
         get_task(self.task)
         check_domain(self.domain)
         if self.agent not in AGENT_CONFIGS:

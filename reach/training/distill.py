@@ -209,4 +209,7 @@ def train_transfer(cfg: TrainConfig) -> dict[str, Any]:
     """``reach train --agent transfer``: validate, open the run directory, run the stages."""
     cfg.validate()
     run, state = prepare_run(cfg)
-    return Distillation(cfg, run, state).train()
+    try:
+        return Distillation(cfg, run, state).train()
+    finally:
+        run.release()

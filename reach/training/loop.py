@@ -9,6 +9,7 @@ are :mod:`reach.training.resume`'s; the supervised start is :mod:`reach.training
 from __future__ import annotations
 
 import json
+import signal
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ from reach.agents.dqn import DQN
 from reach.agents.replay import ReplayBuffer
 from reach.agents.runtime import set_threads
 from reach.eval.rollout import greedy, rollout, success_summary
+from reach.lifetime import RunStoppedError, StopRequests
 from reach.sim import make_env
 from reach.sim.vector import make_vector_env, set_env_states
 from reach.training.config import EVAL_SEED_BASE, TrainConfig
@@ -143,16 +145,19 @@ class Workspace:
         self.started, self.start_step = time.perf_counter(), self.step
         final = self.step >= cfg.steps  # at least one step, even when the time limit has passed
         try:
-            while not final:
-                self.collect_step(sample_every)
-                bar.update(cfg.num_envs)
-                final = until.over(self.step)
-                if evaluations.due(self.step) or final:
-                    self.timed(self.evaluate)
-                if checkpoints.due(self.step) or final:
-                    self.timed(self.save)
-                if cfg.progress and self.step % (50 * cfg.num_envs) == 0:
-                    bar.set_postfix(**self.progress())
+            with StopRequests() as stop:
+                while not final:
+                    self.collect_step(sample_every)
+                    bar.update(cfg.num_envs)
+                    final = until.over(self.step)
+                    if evaluations.due(self.step) or final:
+                        self.timed(self.evaluate)
+                    if checkpoints.due(self.step) or final or stop.requested:
+                        self.timed(self.save)
+                    if stop.requested and not final:
+                        raise RunStoppedError(stop.signum, self.stopped_line(stop.signum))
+                    if cfg.progress and self.step % (50 * cfg.num_envs) == 0:
+                        bar.set_postfix(**self.progress())
         finally:
             bar.close()
             self.envs.close()
@@ -161,6 +166,14 @@ class Workspace:
             f"done: {self.step} steps{stopped}, {self.episodes} episodes; last eval {json.dumps(self.last)}"
         )
         return {**self.last, "train_steps_per_s": self.sps, "replay_bytes": self.replay.nbytes}
+
+    def stopped_line(self, signum: int) -> str:
+        """What a stop by ``signum`` says: where the run stopped and how it goes on."""
+        name = signal.Signals(signum).name
+        return (
+            f"stopped by {name} at step {self.step}: checkpoint {self.run.latest} written; "
+            f"--resume continues from it"
+        )
 
     def announcement(self) -> str:
         """The start line: what trains where, the replay's size, and the word on a resume."""
@@ -338,4 +351,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     until = Until(cfg.steps, cfg.time_limit, time.perf_counter())
     cfg.validate()
     run, state = prepare_run(cfg)
-    return Workspace(cfg, run, state).train(until)
+    try:
+        return Workspace(cfg, run, state).train(until)
+    finally:
+        run.release()

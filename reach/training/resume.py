@@ -53,7 +53,7 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
     ``cfg``'s settings. Reads only: nothing is written."""
     run = RunDir(cfg.out)
     if run.latest.exists():
-        source, state = run.latest, run.load_latest()
+        source, state = run.newest_good()
         saved = state["config"]
     elif run.config.exists():
         # Killed before its first checkpoint (during the supervised start, say): nothing
@@ -69,22 +69,39 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
 
 
 def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
-    """Open the run directory to write: the checkpoint to resume from, or refuse to overwrite
-    a run without --resume."""
+    """Open the run directory to write, holding its lock (released by the caller with
+    :meth:`RunDir.release`, or by the kernel when the process ends): the checkpoint to
+    resume from, or refuse to overwrite a run without --resume."""
     run = RunDir(cfg.out)
     if cfg.out.exists() and not cfg.out.is_dir():
         raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
+    if cfg.resume and not run.resumable:
+        raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
+    if not cfg.resume and run.started:
+        raise FileExistsError(
+            f"out: {cfg.out} already holds a run; pass --resume to continue it or choose another --out"
+        )
+    run.acquire()
+    try:
+        return run, _open(cfg, run)
+    except BaseException:
+        run.release()
+        raise
+
+
+def _open(cfg: TrainConfig, run: RunDir) -> dict[str, Any] | None:
+    """The state to resume from, read under the lock (``None``: start at step 0)."""
     if cfg.resume:
         state = resume_state(cfg)
         if state is None:
             print(f"reach train: {cfg.out} has no checkpoint yet; starting it again from step 0")
             run.truncate_metrics(-1)
-        return run, state
-    if run.started:
+        return state
+    if run.started:  # another process started it while this one took the lock
         raise FileExistsError(
             f"out: {cfg.out} already holds a run; pass --resume to continue it or choose another --out"
         )
-    return run, None
+    return None
 
 
 def is_finished(cfg: TrainConfig) -> bool:

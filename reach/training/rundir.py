@@ -9,6 +9,12 @@
     RUN/samples/           observation frames logged during training (PNG)
     RUN/train.rrd          rerun recording of the scalars and sample frames, rebuilt from
                            metrics.jsonl and samples/ at each checkpoint
+    RUN/.lock              the writer's lock (an OS file lock the kernel drops when its
+                           holder ends, however it ends) with the holder's pid
+
+One writer at a time: ``reach train`` (and ``--resume``, the study's runs, sweep trials)
+holds the lock while it writes; a second writer is refused naming the holder's pid, while
+readers (``eval``, ``report``, ``record``) never take it.
 
 Old runs: config.json carries ``schema_version``. A run written before it existed is
 version 1 and is read through :func:`migrate`, which fills each field a version-1 run
@@ -68,6 +74,14 @@ def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
     return {**config, "schema_version": SCHEMA_VERSION}
 
 
+class RunLockedError(FileExistsError):
+    """Another process is writing this run directory."""
+
+
+_HELD: dict[Path, int] = {}
+"""File descriptors of the run locks this process holds, by run directory."""
+
+
 class RunDir:
     """The files of one run directory."""
 
@@ -78,6 +92,40 @@ class RunDir:
         self.checkpoints = self.root / "checkpoints"
         self.samples = self.root / "samples"
         self.recording = self.root / "train.rrd"
+
+    # -- the writer's lock -------------------------------------------------------------------
+    @property
+    def lock_path(self) -> Path:
+        """The lock file."""
+        return self.root / ".lock"
+
+    def acquire(self) -> None:
+        """Take the writer's lock, creating the folder; refused naming the holder's pid."""
+        import fcntl
+
+        key = self.root.resolve()
+        if key in _HELD:
+            return
+        self.root.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip() or "unknown"
+            os.close(fd)
+            raise RunLockedError(
+                f"out: {self.root} is being written by another reach process (pid {holder}); "
+                "wait for it to end or choose another --out"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        _HELD[key] = fd
+
+    def release(self) -> None:
+        """Drop the writer's lock if this process holds it."""
+        fd = _HELD.pop(self.root.resolve(), None)
+        if fd is not None:
+            os.close(fd)  # closing the descriptor releases the lock
 
     # -- configuration ------------------------------------------------------------------------
     def write_config(self, config: dict[str, Any]) -> None:
@@ -127,6 +175,24 @@ class RunDir:
         if isinstance(state.get("config"), dict):
             state["config"] = migrate(state["config"], self.latest)
         return state
+
+    def newest_good(self) -> tuple[Path, dict[str, Any]]:
+        """The newest checkpoint that passes verification: ``latest.pt``, or when it is
+        damaged the newest periodic one that is whole (said in one line); refused by name
+        when none is."""
+        try:
+            return self.latest, self.load_latest()
+        except CheckpointError as damaged:
+            for path in reversed(self.periodic()):
+                try:
+                    state = load_checkpoint(path)
+                except CheckpointError:
+                    continue
+                if isinstance(state.get("config"), dict):
+                    state["config"] = migrate(state["config"], path)
+                print(f"reach: {damaged}; resuming from {path.name}, the newest whole checkpoint")
+                return path, state
+            raise CheckpointError(f"{damaged}; no whole checkpoint to resume from") from None
 
     def latest_step(self) -> int | None:
         """The step of the newest checkpoint, ``None`` without one."""

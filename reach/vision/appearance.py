@@ -266,21 +266,42 @@ def with_canonical(spec: AppearanceSpec, fields: list[str] | tuple[str, ...]) ->
 # --- parsing -----------------------------------------------------------------------------------
 
 
+MAX_FILE_BYTES = 1_000_000
+"""Largest appearance file read."""
+MAX_ALIASES = 100
+"""Most YAML aliases an appearance file may use (a few nested aliases expand a short file
+into gigabytes of values)."""
+
+
+def _excerpt(value: Any, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for error messages."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _finite(x: float, where: str) -> float:
+    if not np.isfinite(x):
+        raise AppearanceError(f"{where}: must be a finite number, got {x}")
+    return float(x)
+
+
 def _parse_range(value: Any, dim: int, bounds: tuple[float, float], where: str) -> Range:
     def vec(v: Any) -> tuple[float, ...]:
         if isinstance(v, bool):
-            raise AppearanceError(f"{where}: expected numbers, got {v!r}")
+            raise AppearanceError(f"{where}: expected numbers, got {_excerpt(v)}")
         if np.isscalar(v) and isinstance(v, (int, float)):
             if dim != 1:
-                raise AppearanceError(f"{where}: expected {dim} numbers, got {v!r}")
-            return (float(v),)
+                raise AppearanceError(f"{where}: expected {dim} numbers, got {_excerpt(v)}")
+            return (_finite(v, where),)
         if (
             isinstance(v, (list, tuple))
             and len(v) == dim
             and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
         ):
-            return tuple(float(x) for x in v)
-        raise AppearanceError(f"{where}: expected {'a number' if dim == 1 else f'{dim} numbers'}, got {v!r}")
+            return tuple(_finite(x, where) for x in v)
+        raise AppearanceError(
+            f"{where}: expected {'a number' if dim == 1 else f'{dim} numbers'}, got {_excerpt(v)}"
+        )
 
     if isinstance(value, Range):
         low, high = value.low, value.high
@@ -313,7 +334,7 @@ def _parse(cls: type, data: Any, where: str) -> Any:
     if isinstance(data, cls):
         data = to_data(data)
     if not isinstance(data, dict):
-        raise AppearanceError(f"{where or 'appearance'}: expected a table of fields, got {data!r}")
+        raise AppearanceError(f"{where or 'appearance'}: expected a table of fields, got {_excerpt(data)}")
     hints = get_type_hints(cls)
     names = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(names))
@@ -333,22 +354,22 @@ def _parse(cls: type, data: Any, where: str) -> Any:
             kwargs[name] = _parse(hint, value, here)
         elif hint is bool:
             if not isinstance(value, bool):
-                raise AppearanceError(f"{here}: expected true or false, got {value!r}")
+                raise AppearanceError(f"{here}: expected true or false, got {_excerpt(value)}")
             kwargs[name] = value
         elif hint is str:
             if not isinstance(value, str):
-                raise AppearanceError(f"{here}: expected a string, got {value!r}")
+                raise AppearanceError(f"{here}: expected a string, got {_excerpt(value)}")
             kwargs[name] = value
         elif hint is int:
             if isinstance(value, bool) or not isinstance(value, int):
-                raise AppearanceError(f"{here}: expected an integer, got {value!r}")
+                raise AppearanceError(f"{here}: expected an integer, got {_excerpt(value)}")
             lo, hi = meta["bounds"]
             if not lo <= value <= hi:
                 raise AppearanceError(f"{here}: must lie in [{lo}, {hi}], got {value}")
             kwargs[name] = value
         elif hint is float:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise AppearanceError(f"{here}: expected a number, got {value!r}")
+                raise AppearanceError(f"{here}: expected a number, got {_excerpt(value)}")
             lo, hi = meta["bounds"]
             if not lo <= value <= hi:
                 raise AppearanceError(f"{here}: must lie in [{lo}, {hi}], got {value}")
@@ -373,7 +394,9 @@ def _parse(cls: type, data: Any, where: str) -> Any:
                 or len(pair) != 2
                 or not all(isinstance(v, int) and not isinstance(v, bool) for v in pair)
             ):
-                raise AppearanceError(f"{here}: expected an integer or [low, high] integers, got {value!r}")
+                raise AppearanceError(
+                    f"{here}: expected an integer or [low, high] integers, got {_excerpt(value)}"
+                )
             if not lo <= pair[0] <= pair[1] <= hi:
                 raise AppearanceError(f"{here}: need {lo} <= low <= high <= {hi}, got {list(pair)}")
             kwargs[name] = (int(pair[0]), int(pair[1]))
@@ -402,16 +425,28 @@ def load_appearance(path: str | Path) -> AppearanceSpec:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"appearance file not found: {path}")
-    text = path.read_text(encoding="utf-8")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise AppearanceError(f"{path}: larger than {MAX_FILE_BYTES} bytes; not an appearance file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise AppearanceError(f"{path}: not UTF-8 text ({exc.reason})") from None
     try:
         if path.suffix.lower() in (".yaml", ".yml"):
-            data = yaml.safe_load(text) or {}
+            aliases = sum(isinstance(e, yaml.AliasEvent) for e in yaml.parse(text, Loader=yaml.SafeLoader))
+            if aliases > MAX_ALIASES:
+                raise AppearanceError(f"{path}: {aliases} YAML aliases, at most {MAX_ALIASES}")
+            data = yaml.safe_load(text)
         elif path.suffix.lower() == ".toml":
             data = tomllib.loads(text)
         else:
             raise AppearanceError(f"{path}: appearance files are .yaml, .yml or .toml")
     except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
-        raise AppearanceError(f"{path}: not valid {path.suffix[1:].upper()}: {exc}") from exc
+        raise AppearanceError(
+            f"{path}: not valid {path.suffix[1:].upper()}: {_excerpt(str(exc), 200)}"
+        ) from None
+    if not data:
+        raise AppearanceError(f"{path}: holds no fields (the canonical look is the domain sim)")
     try:
         spec = parse_appearance(data)
     except AppearanceError as exc:

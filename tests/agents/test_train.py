@@ -303,8 +303,11 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
     other = dataclasses.replace(TINY_DQN, gamma=0.5)
     with pytest.raises(CheckpointError, match=re.escape("--dqn.gamma was 0.99, now 0.5")):
         train(_cfg(tmp_path, steps=80, resume=True, dqn=other))
-    latest.write_bytes(latest.read_bytes()[:1000])
+    for path in (latest, *latest.parent.glob("step_*.pt")):
+        path.write_bytes(path.read_bytes()[:1000])
     with pytest.raises(CheckpointError, match="corrupt"):
+        load_checkpoint(latest)
+    with pytest.raises(CheckpointError, match="no whole checkpoint to resume from"):
         train(_cfg(tmp_path, steps=80, resume=True))
     evil = tmp_path / "evil.pt"
     torch.save({"format": 1, "x": object()}, evil)

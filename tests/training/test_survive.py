@@ -1,0 +1,253 @@
+"""Tier 2-3: runs that survive what users do to them: one writer per run folder, damaged
+checkpoints refused by name with resume from the newest whole one, non-finite input refused
+before anything is written."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+import torch
+
+from reach.agents.dqn import DQNConfig
+from reach.cli import main
+from reach.training import TrainConfig, train
+from reach.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from reach.training.rundir import RunDir
+
+TINY = DQNConfig(learning_starts=40, buffer_size=400, batch_size=8)
+
+
+def _cfg(out: Path, **kw: object) -> TrainConfig:
+    base = {
+        "out": out,
+        "steps": 120,
+        "image_size": 40,
+        "eval_every": 60,
+        "eval_episodes": 1,
+        "checkpoint_every": 60,
+        "progress": False,
+        "dqn": TINY,
+    }
+    return TrainConfig(**{**base, **kw})
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file's bytes but the lock's (which holds the holder's pid)."""
+    return {
+        str(p.relative_to(folder)): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.name != ".lock"
+    }
+
+
+def _damage(path: Path) -> None:
+    """Overwrite bytes in the middle of a file, as a bad disk or a stray write would."""
+    data = bytearray(path.read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + 16] = b"\x7f" * 16
+    path.write_bytes(bytes(data))
+
+
+def test_a_checkpoint_with_bytes_overwritten_is_refused_by_name(tmp_path: Path) -> None:
+    path = tmp_path / "c.pt"
+    save_checkpoint({"agent_state": {"w": torch.arange(4096, dtype=torch.float32)}, "step": 1}, path)
+    load_checkpoint(path)
+    _damage(path)
+    with pytest.raises(CheckpointError, match=r"c\.pt is (damaged|corrupt)"):
+        load_checkpoint(path)
+
+
+def test_a_checkpoint_with_non_finite_weights_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "nan.pt"
+    weights = torch.ones(8)
+    weights[3] = float("nan")
+    save_checkpoint({"agent_state": {"q": {"bias": weights}}, "step": 1}, path)
+    with pytest.raises(CheckpointError, match=r"agent_state\.q\.bias holds NaN"):
+        load_checkpoint(path)
+
+
+def test_resume_skips_a_damaged_latest_checkpoint_for_the_newest_whole_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    cfg = _cfg(tmp_path / "run")
+    train(cfg)
+    run = RunDir(cfg.out)
+    assert [p.name for p in run.periodic()] == ["step_60.pt", "step_120.pt"]
+    _damage(run.latest)
+    _damage(run.checkpoints / "step_120.pt")
+    with pytest.raises(CheckpointError, match=r"latest\.pt"):
+        run.load_latest()
+    capsys.readouterr()
+    train(dataclasses.replace(cfg, resume=True))
+    assert "resuming from step_60.pt" in capsys.readouterr().out
+    assert load_checkpoint(run.latest)["step"] == 120
+    steps = [json.loads(line)["step"] for line in run.metrics.read_text().splitlines()]
+    assert steps == sorted(steps)  # nothing logged twice
+
+
+HOLD = """
+import sys, time
+from reach.training.rundir import RunDir
+RunDir(sys.argv[1]).acquire()
+print("held", flush=True)
+time.sleep(60)
+"""
+
+
+def test_a_second_writer_is_refused_naming_the_holder_and_changes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    cfg = _cfg(tmp_path / "run")
+    train(cfg)
+    before = _snapshot(cfg.out)
+    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(cfg.out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        argv = ["train", "--out", str(cfg.out), "--resume", "--steps", "120", "--image-size", "40"]
+        argv += ["--eval-every", "60", "--eval-episodes", "1", "--checkpoint-every", "60", "--no-progress"]
+        argv += ["--dqn.learning-starts", "40", "--dqn.buffer-size", "400", "--dqn.batch-size", "8"]
+        capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert f"pid {holder.pid}" in err and len(err.splitlines()) == 1, err
+        # readers still work while the writer holds it
+        assert (
+            main(
+                ["eval", str(cfg.out), "--out", str(tmp_path / "e.json"), "--episodes", "1", "--no-progress"]
+            )
+            == 0
+        )
+    finally:
+        holder.kill()
+        holder.wait()
+    after = _snapshot(cfg.out)
+    assert after == before
+    # the kernel dropped the dead holder's lock: the (finished) run opens again
+    time.sleep(0.1)
+    assert main(argv) == 0
+    assert load_checkpoint(RunDir(cfg.out).latest)["step"] == 120
+
+
+@pytest.mark.parametrize(
+    ("flags", "field"),
+    [
+        (["--step-cost", "nan"], "step_cost"),
+        (["--dqn.learning-rate", "inf"], "dqn.learning_rate"),
+        (["--dqn.gamma", "nan"], "dqn.gamma"),
+    ],
+)
+def test_non_finite_numbers_are_refused_before_anything_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture, flags: list[str], field: str
+) -> None:
+    out = tmp_path / "run"
+    capsys.readouterr()
+    assert main(["train", "--out", str(out), "--steps", "10", *flags]) == 2
+    err = capsys.readouterr().err.strip()
+    assert field in err and "finite" in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+PARENT = """
+import os, sys, time
+os.environ.setdefault("MUJOCO_GL", "egl")
+import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor
+from reach.lifetime import die_with_parent
+from reach.sim.vector import make_vector_env
+
+if __name__ == "__main__":
+    envs = make_vector_env("reach-3dof", 2, "async", obs_mode="state")
+    envs.reset(seed=0)
+    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=die_with_parent)
+    pids = [p.pid for p in envs._procs] + [pool.submit(os.getpid).result()]
+    print(" ".join(map(str, pids)), flush=True)
+    time.sleep(60)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_no_worker_outlives_a_parent_killed_with_sigkill(tmp_path: Path) -> None:
+    script = tmp_path / "parent.py"
+    script.write_text(PARENT)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    assert parent.stdout is not None
+    workers = [int(p) for p in parent.stdout.readline().split()]
+    assert len(workers) == 3 and all(_alive(p) for p in workers)
+    parent.kill()
+    parent.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(p) for p in workers):
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in workers)
+
+
+def _alias_bomb() -> str:
+    lines = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for i in range(1, 13):
+        lines.append(f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]")
+    return "\n".join([*lines, "colors: {target: *a12}"]) + "\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("colors: {target: [.nan, 0, 0]}\n", "colors.target: must be a finite number"),
+        ("colors: {target: [[0, 0, 0], [.inf, 1, 1]]}\n", "must be a finite number"),
+        ("", "holds no fields"),
+        (_alias_bomb(), "YAML aliases, at most"),
+        (f"colors: {{target: {list(range(5000))}}}\n", "expected 3 numbers"),
+    ],
+)
+def test_bad_appearance_files_are_refused_in_one_short_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture, text: str, words: str
+) -> None:
+    room = tmp_path / "room.yaml"
+    room.write_text(text)
+    out = tmp_path / "run"
+    capsys.readouterr()
+    assert main(["train", "--out", str(out), "--domain", str(room), "--steps", "10"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert words in err and len(err.splitlines()) == 1 and len(err) < 400, err[:500]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_sigterm_and_sigint_leave_a_checkpoint_at_the_step_under_way(
+    tmp_path: Path, signum: int, code: int
+) -> None:
+    out = tmp_path / "run"
+    argv = [sys.executable, "-m", "reach.cli", "train", "--out", str(out), "--steps", "100000"]
+    argv += ["--image-size", "40", "--eval-every", "100000", "--checkpoint-every", "100000"]
+    argv += ["--no-progress", "--num-envs", "2", "--dqn.learning-starts", "50", "--dqn.buffer-size", "500"]
+    argv += ["--dqn.batch-size", "8"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    assert proc.stdout.readline().startswith("reach train:")
+    workers = [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
+    deadline = time.time() + 60
+    while time.time() < deadline and not RunDir(out).last_logged_step():  # a first episode ended
+        time.sleep(0.1)
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and signal.Signals(signum).name in lines[0], err
+    step = load_checkpoint(RunDir(out).latest)["step"]
+    assert f"at step {step}:" in lines[0] and step > 0
+    assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != "zombie" for p in workers)
