@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from reach.lifetime import die_with_parent
+
 CHUNK = 20
 """Episodes per worker task."""
 SUPERVISED_SEED_LOW = 2**31
@@ -239,7 +241,8 @@ def collect_frames(
         for chunk in chunks:
             put(collect_chunk(chunk), len(chunk.seeds))
     else:
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        spawn = mp.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=spawn, initializer=die_with_parent) as pool:
             futures = [pool.submit(collect_chunk, chunk) for chunk in chunks]
             for future, chunk in zip(futures, chunks, strict=True):  # in order: placement fixed
                 put(future.result(), len(chunk.seeds))
