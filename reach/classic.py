@@ -21,12 +21,12 @@ import gymnasium as gym
 import numpy as np
 import torch
 import tyro
-from tqdm import tqdm
 
 from reach.agents.reinforce import Reinforce, ReinforceConfig
 from reach.agents.tabular import TABULAR, TabularAgent, TabularConfig
 from reach.eval.rollout import rollout
 from reach.io import atomic_write_bytes, atomic_write_json
+from reach.progress import progress_bar
 from reach.recording import recording
 from reach.sim.maze import LAYOUTS, MazeEnv
 
@@ -128,7 +128,7 @@ def _reinforce_config(cfg: ClassicConfig) -> ReinforceConfig:
 def train_tabular(env: MazeEnv, agent: TabularAgent, episodes: int, progress: bool = True) -> list[float]:
     """Run ``episodes`` training episodes; returns each episode's return."""
     returns = []
-    bar = tqdm(range(episodes), desc="train maze", unit="ep", disable=not progress)
+    bar = progress_bar(range(episodes), desc="train maze", unit="ep", disable=not progress)
     for _ in bar:
         agent.start_episode()
         s, _ = env.reset()
@@ -222,7 +222,7 @@ def train_reinforce(
     env.reset(seed=seed)
     cap = _episode_cap(problem)
     returns: list[float] = []
-    bar = tqdm(range(episodes), desc=f"train {problem}", unit="ep", disable=not progress)
+    bar = progress_bar(range(episodes), desc=f"train {problem}", unit="ep", disable=not progress)
     for episode in bar:
         agent.set_progress(episode / episodes)
         obs, _ = env.reset()

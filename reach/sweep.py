@@ -71,6 +71,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from reach.cores import machine_cores
 from reach.io import atomic_write_json
+from reach.progress import progress_bar
 from reach.training.config import AGENT_CONFIGS, TrainConfig
 from reach.training.loop import train
 from reach.training.resume import is_finished
@@ -444,7 +445,7 @@ class Board:
         # has started an attempt of its own.
         self.attempt = {name: int(trial_state(runs[name]).get("attempt", 0)) for name in names}
         self.start = time.perf_counter()
-        self.bar = tqdm(total=steps * len(names), desc="sweep", unit="step", disable=not enabled)
+        self.bar = progress_bar(total=steps * len(names), desc="sweep", unit="step", disable=not enabled)
 
     def set(self, name: str, state: str, note: str = "") -> None:
         """Record a state, printing a line when it changed."""

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 from reach.bench.common import machine, median_of_rounds, rate
 from reach.io import atomic_write_json
+from reach.progress import progress_bar
 from reach.sim import get_task, make_env
 from reach.sim.model import build_model
 from reach.sim.physics import ArmPhysics
@@ -240,7 +240,7 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
         if name not in skipped
     ]
     samples: dict[tuple[int, str], list[float]] = {}
-    for size, name in tqdm(plan, desc="bench env", unit="run"):
+    for size, name in progress_bar(plan, desc="bench env", unit="run"):
         samples.setdefault((size, name), []).append(subjects[name](cfg, size))
     per_size: dict[str, dict[str, float]] = {}
     for size in cfg.sizes:

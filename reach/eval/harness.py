@@ -17,13 +17,13 @@ from typing import Any
 
 import numpy as np
 import tyro
-from tqdm import tqdm
 
 from reach.eval.policy import PerceptionProbe, check_policy, policy_for
 from reach.eval.rollout import arm_record, rollout
 from reach.eval.stats import mean_interval, paired_records, wilson_interval
 from reach.io import atomic_write_json
 from reach.lifetime import die_with_parent
+from reach.progress import progress_bar
 from reach.training.checkpoint import CheckpointError, load_checkpoint
 from reach.training.config import env_kwargs_from
 from reach.training.rundir import RunDir, migrate
@@ -154,7 +154,7 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     units = [(d, seeds[i : i + CHUNK]) for d in domains for i in range(0, len(seeds), CHUNK)]
     policy = check_policy(config, cfg.policy)
     args = [(str(cfg.run), str(checkpoint), config, d, s, policy) for d, s in units]
-    bar = tqdm(total=len(units) * CHUNK, desc="eval", unit="ep", disable=not cfg.progress)
+    bar = progress_bar(total=len(units) * CHUNK, desc="eval", unit="ep", disable=not cfg.progress)
     results: list[list[dict[str, Any]]] = []
     if cfg.workers == 1:
         for a in args:

@@ -18,11 +18,11 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 import tyro
-from tqdm import tqdm
 
 from reach.eval.harness import episode_seeds, load_run
 from reach.eval.policy import policy_for
 from reach.eval.rollout import rollout
+from reach.progress import progress_bar
 from reach.recording import recording
 from reach.training.config import env_kwargs_from
 from reach.training.rundir import RunDir
@@ -115,7 +115,7 @@ def record_run(cfg: RecordConfig) -> Path:
     readings = cfg.domain.startswith("readings:")
     with recording(cfg.out, "reach-record") as rec:
         rec.send_blueprint(blueprint(readings))
-        for episode, seed in enumerate(tqdm(seeds, desc="record", unit="ep")):
+        for episode, seed in enumerate(progress_bar(seeds, desc="record", unit="ep")):
 
             def log(
                 _: int, step: int, obs: Any, info: dict[str, Any], action: Any, reward: float | None

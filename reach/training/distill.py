@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from reach.agents.runtime import set_threads
 from reach.agents.student import build_network
 from reach.agents.transfer import network_arguments
 from reach.eval.rollout import rollout, success_summary
+from reach.progress import progress_bar
 from reach.sim import make_env
 from reach.training.config import EVAL_SEED_BASE, TrainConfig, task_joints
 from reach.training.fit import FitConfig, fit
@@ -112,7 +112,9 @@ class Distillation:
         started = time.perf_counter()
         student = None if driver is None else (self.arguments, driver)
         frames = tcfg.frames_per_room if driver is None else tcfg.dagger_frames
-        with tqdm(total=len(seeds), desc=f"{what}: render", unit="ep", disable=not cfg.progress) as bar:
+        with progress_bar(
+            total=len(seeds), desc=f"{what}: render", unit="ep", disable=not cfg.progress
+        ) as bar:
             data = collect_frames(
                 cfg.task,
                 cfg.env_kwargs(),
@@ -147,7 +149,7 @@ class Distillation:
             jitter=tcfg.jitter,
             action_weight=tcfg.action_weight,
         )
-        bar = tqdm(total=updates, desc=f"{what}: fit", unit="batch", disable=not cfg.progress)
+        bar = progress_bar(total=updates, desc=f"{what}: fit", unit="batch", disable=not cfg.progress)
         logged = self.updates
 
         def tick(i: int, losses: dict[str, float]) -> None:

@@ -18,7 +18,6 @@ from typing import Any
 import cv2
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from reach.agents.aux import aux_labels
 from reach.agents.dqn import DQN
@@ -26,6 +25,7 @@ from reach.agents.replay import ReplayBuffer
 from reach.agents.runtime import set_threads
 from reach.eval.rollout import greedy, rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
+from reach.progress import progress_bar
 from reach.sim import make_env
 from reach.sim.vector import make_vector_env, set_env_states
 from reach.training.config import EVAL_SEED_BASE, TrainConfig
@@ -134,7 +134,7 @@ class Workspace:
         evaluations = Every.after(cfg.eval_every, self.step)
         checkpoints = Every.after(cfg.checkpoint_every, self.step)
         sample_every = max(1, cfg.steps // max(1, cfg.sample_frames)) if cfg.sample_frames else 0
-        bar = tqdm(
+        bar = progress_bar(
             total=cfg.steps,
             initial=self.step,
             desc="train",

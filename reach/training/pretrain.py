@@ -8,10 +8,10 @@ import time
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from reach.agents.aux import aux_labels, localization_errors
 from reach.agents.dqn import DQN
+from reach.progress import progress_bar
 from reach.sim.replay import play_episodes, render_in_workers
 from reach.training.config import TrainConfig
 from reach.training.rundir import RunDir
@@ -48,7 +48,7 @@ def pretrain_data(
     size = int(env_kwargs["image_size"])
     images = np.empty((len(owner), size, size, 3), dtype=np.uint8)
     workers = workers if episodes >= PRETRAIN_PROCESSES_FROM else 1
-    with tqdm(total=episodes, desc="pretrain: render", unit="ep", disable=not progress) as bar:
+    with progress_bar(total=episodes, desc="pretrain: render", unit="ep", disable=not progress) as bar:
         render_in_workers(task, env_kwargs, plan, workers, images, bar.update)
     return images, np.array(labels, dtype=np.float32), owner
 
@@ -77,7 +77,9 @@ def pretrain(cfg: TrainConfig, agent: DQN, run: RunDir) -> dict[str, float]:
     scored = bool(held.any() and (~held).any())  # under 10 episodes: all fitted, none scored
     fit = ~held if scored else np.ones(len(owner), dtype=bool)
     rendered = time.perf_counter() - start
-    bar = tqdm(total=dcfg.pretrain_updates, desc="pretrain: fit", unit="batch", disable=not cfg.progress)
+    bar = progress_bar(
+        total=dcfg.pretrain_updates, desc="pretrain: fit", unit="batch", disable=not cfg.progress
+    )
 
     def tick(i: int, mse: float) -> None:
         bar.update(1)
