@@ -119,22 +119,45 @@ def _random_action(env: Any, rng: np.random.Generator) -> Any:
     return rng.uniform(-1.0, 1.0, size=space.shape).astype(np.float32)
 
 
+def _chunk_env(chunk: Chunk) -> Any:
+    """The worker's env for a chunk (kept between chunks): a state env that renders on
+    demand for the teacher's episodes, a pixel env for the student's."""
+    from reach.sim import make_env
+
+    kwargs = chunk.env_kwargs
+    key = repr((chunk.task, sorted(kwargs.items()), chunk.student is None))
+    if chunk.student is None:
+        extra = {"obs_mode": "state", "render_mode": "rgb_array"}
+    else:
+        extra = {"obs_mode": "pixels"}
+    return _cached(key, lambda: make_env(chunk.task, **{**kwargs, **extra}))
+
+
+def _render_kept(
+    env: Any, seed: int, actions: list[Any], keep: np.ndarray, images: np.ndarray, n: int
+) -> int:
+    """Replay a teacher's episode, rendering only its kept frames into ``images[n:]``;
+    returns the next free index."""
+    env.reset(seed=seed)
+    wanted = set(keep.tolist())
+    for i in range(int(keep[-1]) + 1):
+        if i in wanted:
+            images[n] = env.render()
+            n += 1
+        if i < keep[-1]:
+            env.step(actions[i])
+    return n
+
+
 def collect_chunk(chunk: Chunk) -> Frames:
     """The labelled frames of one chunk (runs in a worker; see the module)."""
     import reach  # noqa: F401  (GL backend in a spawned worker)
-    from reach.sim import make_env
     from reach.training.teachers import load_teacher
 
     kwargs = chunk.env_kwargs
     teach = load_teacher(chunk.teacher, chunk.task, kwargs["action_mode"])
     rng = np.random.default_rng(chunk.rng_seed)
-    key = repr((chunk.task, sorted(kwargs.items()), chunk.student is None))
-    if chunk.student is None:
-        env = _cached(
-            key, lambda: make_env(chunk.task, **{**kwargs, "obs_mode": "state", "render_mode": "rgb_array"})
-        )
-    else:
-        env = _cached(key, lambda: make_env(chunk.task, **{**kwargs, "obs_mode": "pixels"}))
+    env = _chunk_env(chunk)
     size = kwargs["image_size"]
     cap = len(chunk.seeds) * chunk.frames
     images = np.empty((cap, size, size, 3), dtype=np.uint8)
@@ -166,15 +189,8 @@ def collect_chunk(chunk: Chunk) -> Frames:
             for i in keep:
                 images[n] = seen_images[i]
                 n += 1
-        else:  # the teacher's episode again, rendering only the kept frames
-            env.reset(seed=int(seed))
-            wanted = set(keep.tolist())
-            for i in range(int(keep[-1]) + 1):
-                if i in wanted:
-                    images[n] = env.render()
-                    n += 1
-                if i < keep[-1]:
-                    env.step(actions[i])
+        else:
+            n = _render_kept(env, int(seed), actions, keep, images, n)
         states.extend(seen_states[i] for i in keep)
         labels.extend(seen_labels[i] for i in keep)
         pixels.extend(seen_pixels[i] for i in keep)
