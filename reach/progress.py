@@ -82,6 +82,14 @@ class PlainProgress:
         items = {**(ordered_dict or {}), **kwargs}
         self.postfix = " ".join(f"{k}={v}" for k, v in items.items())
 
+    def set_postfix_str(self, text: str = "", refresh: bool = True) -> None:
+        self.postfix = text
+
+    def refresh(self) -> None:
+        """A line if the interval has passed (for callers that set ``n`` themselves)."""
+        if time.monotonic() - self.last >= self.interval:
+            self._emit()
+
     def close(self) -> None:
         if not self.closed:
             self.closed = True
