@@ -138,12 +138,19 @@ class PerceptionNet(nn.Module):
         return ((p + 1.0) * (self.map_size - 1) / 2.0 + 0.5) * cell
 
     @torch.no_grad()
-    def named_pixels(self, images: np.ndarray, chunk: int = 256) -> np.ndarray:
+    def _outputs(self, images: np.ndarray, which: int, chunk: int = 256) -> torch.Tensor | None:
+        """Output ``which`` of :meth:`forward` over uint8 images in chunks (``None`` for none)."""
+        out = [
+            self.forward(torch.from_numpy(images[i : i + chunk]))[which] for i in range(0, len(images), chunk)
+        ]
+        return torch.cat(out) if out else None
+
+    def named_pixels(self, images: np.ndarray) -> np.ndarray:
         """Pixel positions ``(N, n + 2, 2)`` of the named keypoints of uint8 images."""
-        out = [self.forward(torch.from_numpy(images[i : i + chunk]))[2] for i in range(0, len(images), chunk)]
-        if not out:
+        points = self._outputs(images, 2)
+        if points is None:
             return np.zeros((0, self.named, 2))
-        return self.to_pixels(torch.cat(out)[:, : self.named].numpy())
+        return self.to_pixels(points[:, : self.named].numpy())
 
     def to_keypoint_units(self, pixels: torch.Tensor) -> torch.Tensor:
         """Pixel positions (x right, y down, pixel ``i`` covering ``[i, i + 1)``) in the
@@ -151,11 +158,10 @@ class PerceptionNet(nn.Module):
         cell = self.image_size / self.map_size
         return -1.0 + 2.0 * (pixels / cell - 0.5) / (self.map_size - 1)
 
-    @torch.no_grad()
-    def estimate(self, images: np.ndarray, chunk: int = 256) -> np.ndarray:
+    def estimate(self, images: np.ndarray) -> np.ndarray:
         """State estimates ``(N, 2n + 4)`` of uint8 images ``(N, H, W, 3)``, as float64."""
-        out = [self.forward(torch.from_numpy(images[i : i + chunk]))[0] for i in range(0, len(images), chunk)]
-        return torch.cat(out).double().numpy() if out else np.zeros((0, state_size(self.n_joints)))
+        states = self._outputs(images, 0)
+        return states.double().numpy() if states is not None else np.zeros((0, state_size(self.n_joints)))
 
 
 def keypoint_loss(net: PerceptionNet, points: torch.Tensor, pixels: torch.Tensor) -> torch.Tensor:

@@ -143,7 +143,7 @@ def run_study(cfg: StudyConfig) -> list[Path]:
                 state = resume_state(train_cfg) if train_cfg.resume else None
             except CheckpointError as exc:
                 raise CheckpointError(f"{exc}; use another --out, or remove {run}") from exc
-            finished = state is not None and is_finished(train_cfg)
+            finished = state is not None and is_finished(train_cfg, state)
             policies = POLICIES if agent == "transfer" else (None,)
             plan.append((train_cfg, eval_domains, finished, policies))
     cfg.out.mkdir(parents=True, exist_ok=True)

@@ -31,12 +31,12 @@ def save_checkpoint(payload: dict[str, Any], *paths: Path) -> None:
         atomic_write_bytes(path, data)
 
 
-def _verify_archive(path: Path) -> None:
+def _verify_archive(path: Path, data: bytes) -> None:
     """Refuse an archive that is not a zip or holds a member that fails its CRC."""
     try:
-        with zipfile.ZipFile(path) as archive:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
             bad = archive.testzip()
-    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+    except (zipfile.BadZipFile, EOFError) as exc:
         raise CheckpointError(f"checkpoint {path} is corrupt or not a reach checkpoint: {exc}") from exc
     except (RuntimeError, ValueError, zipfile.LargeZipFile) as exc:  # a damaged member header
         raise CheckpointError(f"checkpoint {path} is damaged: {exc}") from exc
@@ -67,9 +67,13 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     a clear message."""
     if not path.is_file():
         raise CheckpointError(f"checkpoint not found: {path}")
-    _verify_archive(path)
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
+        raw = path.read_bytes()  # read once: verified, then loaded
+    except OSError as exc:
+        raise CheckpointError(f"checkpoint {path} is corrupt or not a reach checkpoint: {exc}") from exc
+    _verify_archive(path, raw)
+    try:
+        data = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError, OSError) as exc:
         raise CheckpointError(f"checkpoint {path} is corrupt or not a reach checkpoint: {exc}") from exc
     if not isinstance(data, dict) or data.get("format") != FORMAT:

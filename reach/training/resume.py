@@ -52,16 +52,15 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
     starts again with the configuration it had), refused unless it was trained with
     ``cfg``'s settings. Reads only: nothing is written."""
     run = RunDir(cfg.out)
+    run.require_resumable()
     if run.latest.exists():
         source, state = run.newest_good()
         saved = state["config"]
-    elif run.config.exists():
+    else:
         # Killed before its first checkpoint (during the supervised start, say): nothing
         # to continue from, so the run starts again, with the configuration it had.
         source, state = run.config, None
         saved = run.read_config()
-    else:
-        raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
     current = cfg.to_json()
     check_compatible(saved, current, AGENT_KEYS, source)
     check_agent_hyperparameters(saved, current, source)
@@ -75,8 +74,8 @@ def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
     run = RunDir(cfg.out)
     if cfg.out.exists() and not cfg.out.is_dir():
         raise FileExistsError(f"out: {cfg.out} exists and is not a folder")
-    if cfg.resume and not run.resumable:
-        raise CheckpointError(f"nothing to resume: {run.latest} does not exist")
+    if cfg.resume:
+        run.require_resumable()
     if not cfg.resume and run.started:
         raise FileExistsError(
             f"out: {cfg.out} already holds a run; pass --resume to continue it or choose another --out"
@@ -104,13 +103,15 @@ def _open(cfg: TrainConfig, run: RunDir) -> dict[str, Any] | None:
     return None
 
 
-def is_finished(cfg: TrainConfig) -> bool:
+def is_finished(cfg: TrainConfig, state: dict[str, Any] | None = None) -> bool:
     """Whether ``cfg.out`` holds a run trained to the end of ``cfg``: to ``steps`` for the RL
-    agents, through its last DAgger round for a transfer run."""
+    agents, through its last DAgger round for a transfer run. ``state``: the checkpoint it
+    resumes from when the caller has it (else the newest whole one is read)."""
     run = RunDir(cfg.out)
-    if not run.latest.is_file():
-        return False
-    state = run.load_latest()
+    if state is None:
+        if not run.latest.is_file():
+            return False
+        _, state = run.newest_good()
     if cfg.agent == "transfer":
         return int(state["agent_state"]["stage"]) >= 1 + cfg.transfer.dagger_rounds
     return int(state["step"]) >= cfg.steps

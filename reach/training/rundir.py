@@ -169,12 +169,16 @@ class RunDir:
         """The ``--exact-resume`` state saved with the checkpoint of ``step``."""
         return self.checkpoints / f"exact_{step}.npz"
 
+    def load(self, path: Path) -> dict[str, Any]:
+        """A checkpoint's payload, verified, its ``config`` migrated."""
+        state = load_checkpoint(path)
+        if isinstance(state.get("config"), dict):
+            state["config"] = migrate(state["config"], path)
+        return state
+
     def load_latest(self) -> dict[str, Any]:
         """The newest checkpoint's payload (its ``config`` migrated)."""
-        state = load_checkpoint(self.latest)
-        if isinstance(state.get("config"), dict):
-            state["config"] = migrate(state["config"], self.latest)
-        return state
+        return self.load(self.latest)
 
     def newest_good(self) -> tuple[Path, dict[str, Any]]:
         """The newest checkpoint that passes verification: ``latest.pt``, or when it is
@@ -185,14 +189,17 @@ class RunDir:
         except CheckpointError as damaged:
             for path in reversed(self.periodic()):
                 try:
-                    state = load_checkpoint(path)
+                    state = self.load(path)
                 except CheckpointError:
                     continue
-                if isinstance(state.get("config"), dict):
-                    state["config"] = migrate(state["config"], path)
                 print(f"reach: {damaged}; resuming from {path.name}, the newest whole checkpoint")
                 return path, state
             raise CheckpointError(f"{damaged}; no whole checkpoint to resume from") from None
+
+    def require_resumable(self) -> None:
+        """Refuse ``--resume`` of a folder with neither a checkpoint nor a config.json."""
+        if not self.resumable:
+            raise CheckpointError(f"nothing to resume: {self.latest} does not exist")
 
     def latest_step(self) -> int | None:
         """The step of the newest checkpoint, ``None`` without one."""

@@ -20,6 +20,7 @@ from reach.agents.dqn import DQNConfig
 from reach.cli import main
 from reach.training import TrainConfig, train
 from reach.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from reach.training.resume import is_finished
 from reach.training.rundir import RunDir
 
 TINY = DQNConfig(learning_starts=40, buffer_size=400, batch_size=8)
@@ -85,6 +86,7 @@ def test_resume_skips_a_damaged_latest_checkpoint_for_the_newest_whole_one(
     _damage(run.checkpoints / "step_120.pt")
     with pytest.raises(CheckpointError, match=r"latest\.pt"):
         run.load_latest()
+    assert not is_finished(cfg)  # judged from the newest whole checkpoint, step 60
     capsys.readouterr()
     train(dataclasses.replace(cfg, resume=True))
     assert "resuming from step_60.pt" in capsys.readouterr().out
@@ -95,6 +97,7 @@ def test_resume_skips_a_damaged_latest_checkpoint_for_the_newest_whole_one(
 
 HOLD = """
 import sys, time
+from reach.training.resume import is_finished
 from reach.training.rundir import RunDir
 RunDir(sys.argv[1]).acquire()
 print("held", flush=True)
