@@ -67,7 +67,7 @@ class PerceptionNet(nn.Module):
 
     A stride-2 stem (a link is one to two cells wide at half resolution) and three layers
     at quarter resolution give the keypoint maps; the heads read the keypoints and the
-    quarter-resolution features' means. Channels-last layout: about 25% faster on a CPU."""
+    quarter-resolution features' means. Channels-last layout: the faster convolution kernels on a CPU."""
 
     def __init__(
         self, image_size: int, n_joints: int, cfg: PerceptionConfig, actions: int = 0, norm: str = "none"

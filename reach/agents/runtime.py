@@ -54,7 +54,6 @@ def adam(params, lr: float) -> torch.optim.Adam:
     """Adam with the fused kernel (CPU and CUDA): one pass over all parameters per step.
 
     The default single-tensor Adam dispatches about ten small ops per parameter tensor;
-    on a CPU it cost more than the backward pass of our networks (5x slower, measured on a
-    small conv net).
+    on a CPU that costs more than the backward pass of networks this small.
     """
     return torch.optim.Adam(params, lr=lr, fused=True)

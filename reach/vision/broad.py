@@ -14,7 +14,8 @@ Tobin et al. 2017 (many distinct textures, distractors, camera randomisation):
 - materials: any specular intensity and shininess, table reflections up to 0.2;
 - one to three lights moved up to 1 m and turned, each of any colour and strength, ambient
   light, the camera's headlight from off to bright; shadows in half the episodes (from a
-  128-texel shadow map, as sharp as a 64-pixel image shows and 1.5x cheaper than 512);
+  128-texel shadow map: as sharp as a 64-pixel image shows, and cheaper to render than
+  the default 512);
 - the camera re-mounted by hand: within 0.2 m sideways and 0.3 m in height of its nominal
   place, turned up to 10 degrees about each axis, any lens of 40 to 65 degrees, redrawn
   until the arm's whole workspace is in view (as whoever mounts a camera makes sure);
