@@ -12,6 +12,7 @@ import tyro
 from tyro.conf import OmitSubcommandPrefixes, subcommand
 
 from reach.bench.env import BenchEnvConfig
+from reach.bench.soak import BenchSoakConfig
 from reach.bench.sweep import BenchSweepConfig
 from reach.bench.train import BenchTrainConfig
 from reach.classic import ClassicConfig
@@ -21,7 +22,7 @@ from reach.eval.harness import EvalConfig
 from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
 from reach.eval.study import StudyConfig
-from reach.lifetime import RunStoppedError
+from reach.lifetime import RunStoppedError, WorkerError
 from reach.sweep import SweepConfig
 from reach.training.config import TrainConfig
 from reach.vision.frames import FramesConfig
@@ -37,6 +38,7 @@ BenchCommand = Union[  # noqa: UP007  (tyro reads the subcommands from this Unio
     Annotated[BenchEnvConfig, subcommand("env", description=_about(BenchEnvConfig))],
     Annotated[BenchTrainConfig, subcommand("train", description=_about(BenchTrainConfig))],
     Annotated[BenchSweepConfig, subcommand("sweep", description=_about(BenchSweepConfig))],
+    Annotated[BenchSoakConfig, subcommand("soak", description=_about(BenchSoakConfig))],
 ]
 
 
@@ -67,6 +69,7 @@ RUNNERS: dict[type, str] = {
     BenchEnvConfig: "reach.bench.env:run",
     BenchTrainConfig: "reach.bench.train:run",
     BenchSweepConfig: "reach.bench.sweep:run",
+    BenchSoakConfig: "reach.bench.soak:run",
     FramesConfig: "reach.vision.frames:run",
     DemoConfig: "reach.demo:run",
     TrainConfig: "reach.training.loop:train",
@@ -97,6 +100,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, FileExistsError) as exc:
         print(f"reach: error: {exc}", file=sys.stderr)
         return 2
+    except WorkerError as exc:
+        print(f"reach: error: {exc}", file=sys.stderr)
+        return 1
     except RunStoppedError as exc:
         print(f"reach: {exc}", file=sys.stderr)
         return exc.exit_code

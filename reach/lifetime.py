@@ -39,6 +39,10 @@ def _watch(parent: int) -> None:
     os._exit(1)
 
 
+class WorkerError(RuntimeError):
+    """A worker process died or stalled; the message names it and what was kept."""
+
+
 class RunStoppedError(Exception):
     """A run stopped by SIGTERM or SIGINT after saving where it was."""
 

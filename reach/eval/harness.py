@@ -8,8 +8,9 @@ reduction order changes an argmax), and records are gathered in seed order.
 
 from __future__ import annotations
 
-import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor
+import hashlib
+import signal
+import tempfile
 from dataclasses import dataclass
 from itertools import combinations
 from pathlib import Path
@@ -18,11 +19,12 @@ from typing import Any
 import numpy as np
 import tyro
 
+from reach.eval.parallel import Partial, run_in_workers
 from reach.eval.policy import PerceptionProbe, check_policy, policy_for
 from reach.eval.rollout import arm_record, rollout
 from reach.eval.stats import mean_interval, paired_records, wilson_interval
 from reach.io import atomic_write_json
-from reach.lifetime import die_with_parent
+from reach.lifetime import RunStoppedError, WorkerError
 from reach.progress import progress_bar
 from reach.training.checkpoint import CheckpointError, load_checkpoint
 from reach.training.config import env_kwargs_from
@@ -55,6 +57,9 @@ class EvalConfig:
     policy: str | None = None
     """Which of the run's policies: a transfer run offers student (its default), modular and
     modular-readings; an RL run its greedy policy."""
+    worker_timeout: float = 600.0
+    """Seconds a worker may spend on one unit of 10 episodes before it is reported stuck
+    (and the evaluation stops, keeping what finished)."""
     progress: bool = True
     """Show a progress bar."""
 
@@ -137,14 +142,36 @@ def perception_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
     return {"perception": out}
 
 
+def check_out(out: Path) -> None:
+    """Refuse an ``--out`` that cannot be written before any episode runs: not a .json path,
+    a folder, or under a folder that is not writable."""
+    if out.suffix.lower() != ".json":
+        raise ValueError(f"out: expected a .json path, got {out}")
+    if out.is_dir():
+        raise FileExistsError(f"out: {out} is a folder")
+    folder = out.parent.resolve()
+    while not folder.exists():  # written at the end with its missing folders
+        folder = folder.parent
+    try:
+        if not folder.is_dir():
+            raise NotADirectoryError(folder)
+        with tempfile.TemporaryFile(dir=folder):  # what the atomic write will need there
+            pass
+    except OSError as exc:
+        raise ValueError(f"out: cannot write under {folder} ({exc.strerror or 'not a folder'})") from None
+
+
 def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
-    """Run the evaluation and write the eval JSON atomically."""
+    """Run the evaluation and write the eval JSON atomically. Finished episodes are kept in
+    ``OUT.partial.jsonl`` as they come, so the same command again resumes an interrupted
+    evaluation; a worker that dies or stalls is reported by name."""
     from reach.vision.domains import domain_list
 
     if cfg.episodes < 1 or cfg.workers < 1:
         raise ValueError("episodes and workers must be at least 1")
-    if cfg.out.suffix.lower() != ".json":
-        raise ValueError(f"out: expected a .json path, got {cfg.out}")
+    if not cfg.worker_timeout > 0:
+        raise ValueError(f"worker_timeout: must be a positive number of seconds, got {cfg.worker_timeout}")
+    check_out(cfg.out)
     domains = domain_list(cfg.domains)
     if len(set(domains)) != len(domains):
         raise ValueError(f"domains: each domain once, got {', '.join(domains)}")
@@ -154,21 +181,46 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     units = [(d, seeds[i : i + CHUNK]) for d in domains for i in range(0, len(seeds), CHUNK)]
     policy = check_policy(config, cfg.policy)
     args = [(str(cfg.run), str(checkpoint), config, d, s, policy) for d, s in units]
-    bar = progress_bar(total=len(units) * CHUNK, desc="eval", unit="ep", disable=not cfg.progress)
-    results: list[list[dict[str, Any]]] = []
-    if cfg.workers == 1:
-        for a in args:
-            results.append(run_chunk(*a))
-            bar.update(len(a[4]))
-    else:
-        with ProcessPoolExecutor(
-            cfg.workers, mp_context=mp.get_context("spawn"), initializer=die_with_parent
-        ) as pool:
-            futures = [pool.submit(run_chunk, *a) for a in args]
-            for future in futures:  # in submission order: results independent of scheduling
-                results.append(future.result())
-                bar.update(CHUNK)
-    bar.close()
+    identity = {
+        "run": str(cfg.run.resolve()),
+        "checkpoint": str(checkpoint.resolve()),
+        "checkpoint_sha256": hashlib.sha256(checkpoint.read_bytes()).hexdigest(),
+        "policy": policy,
+        "seed": cfg.seed,
+        "episodes": cfg.episodes,
+        "domains": domains,
+    }
+    partial = Partial(cfg.out.with_name(cfg.out.name + ".partial.jsonl"), identity, len(units))
+    done = partial.load()
+    bar = progress_bar(
+        total=cfg.episodes * len(domains),
+        initial=sum(len(r) for r in done.values()),
+        desc="eval",
+        unit="ep",
+        disable=not cfg.progress,
+    )
+
+    def finished(index: int, records: list[dict[str, Any]]) -> None:
+        partial.add(index, records)
+        done[index] = records
+        bar.update(len(records))
+
+    todo = [i for i in range(len(units)) if i not in done]
+    try:
+        if cfg.workers == 1 or len(todo) <= 1:
+            for i in todo:
+                finished(i, run_chunk(*args[i]))
+        else:
+            run_in_workers({i: args[i] for i in todo}, cfg.workers, cfg.worker_timeout, finished)
+    except KeyboardInterrupt:
+        raise RunStoppedError(
+            signal.SIGINT, f"eval: interrupted; {partial.kept()} run the same command to resume"
+        ) from None
+    except WorkerError as exc:
+        raise WorkerError(f"{exc}; {partial.kept()} run the same command to resume") from None
+    finally:
+        bar.close()
+    results = [done[i] for i in range(len(units))]  # in unit order: independent of scheduling
     per_domain: dict[str, list[dict[str, Any]]] = {d: [] for d in domains}
     for (domain, _), records in zip(units, results, strict=True):
         per_domain[domain].extend(records)
@@ -198,6 +250,7 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
             }
         }
     atomic_write_json(cfg.out, out)
+    partial.path.unlink(missing_ok=True)
     width = max(24, *map(len, domains))
     for d, entry in out["domains"].items():
         lo, hi = entry["ci95"]
