@@ -122,3 +122,13 @@ def progress_bar(iterable: Iterable[Any] | None = None, *, disable: bool = False
     if sys.stderr.isatty():
         return tqdm(iterable, **kwargs)
     return PlainProgress(iterable, **kwargs)
+
+
+def abandon(bar: Any) -> None:
+    """Close ``bar`` without a last line (a work that failed: its one-line error follows
+    instead): a tqdm bar is cleared from the terminal."""
+    if isinstance(bar, PlainProgress):
+        bar.closed = True
+    else:
+        bar.leave = False
+        bar.close()

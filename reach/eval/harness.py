@@ -25,7 +25,7 @@ from reach.eval.rollout import arm_record, rollout
 from reach.eval.stats import mean_interval, paired_records, wilson_interval
 from reach.io import atomic_write_json
 from reach.lifetime import RunStoppedError, WorkerError
-from reach.progress import progress_bar
+from reach.progress import abandon, progress_bar
 from reach.training.checkpoint import CheckpointError, load_checkpoint
 from reach.training.config import env_kwargs_from
 from reach.training.rundir import RunDir, migrate
@@ -213,13 +213,17 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         else:
             run_in_workers({i: args[i] for i in todo}, cfg.workers, cfg.worker_timeout, finished)
     except KeyboardInterrupt:
+        abandon(bar)
         raise RunStoppedError(
             signal.SIGINT, f"eval: interrupted; {partial.kept()} run the same command to resume"
         ) from None
     except WorkerError as exc:
+        abandon(bar)
         raise WorkerError(f"{exc}; {partial.kept()} run the same command to resume") from None
-    finally:
-        bar.close()
+    except BaseException:
+        abandon(bar)
+        raise
+    bar.close()
     results = [done[i] for i in range(len(units))]  # in unit order: independent of scheduling
     per_domain: dict[str, list[dict[str, Any]]] = {d: [] for d in domains}
     for (domain, _), records in zip(units, results, strict=True):

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from reach.eval.rollout import Act, greedy
-from reach.training.checkpoint import load_checkpoint
+from reach.training.checkpoint import load_checkpoint, load_into
 
 _AGENTS: dict[str, Any] = {}
 
@@ -41,7 +41,7 @@ def load_agent(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) 
             torch.device("cpu"),
             0,
         )
-        agent.load_state_dict(state["agent_state"])
+        load_into(agent, state["agent_state"], checkpoint)
         _AGENTS[key] = agent
     return _AGENTS[key]
 
@@ -81,7 +81,7 @@ def policy_for(
         net = build_network(
             network_arguments(config["image_size"], task_joints(config["task"]), agent_config_from(config))
         )
-        net.load_state_dict(load_checkpoint(Path(checkpoint))["agent_state"]["net"])
+        load_into(net, load_checkpoint(Path(checkpoint))["agent_state"].get("net"), checkpoint)
         _AGENTS[key] = net
     return transfer_policy(_AGENTS[key], config, chosen)
 

@@ -84,6 +84,17 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     return data
 
 
+def load_into(target: Any, state: Any, path: Path | str) -> None:
+    """``target.load_state_dict(state)``, refused by name when the checkpoint's tensors are
+    of another network (missing or unexpected keys, other shapes)."""
+    try:
+        target.load_state_dict(state)
+    except (RuntimeError, KeyError, ValueError, TypeError, AttributeError) as exc:
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        detail = (lines[1] if len(lines) > 1 else lines[0] if lines else type(exc).__name__)[:200]
+        raise CheckpointError(f"checkpoint {path} is of another network: {detail}") from None
+
+
 def check_compatible(
     saved: dict[str, Any], current: dict[str, Any], keys: tuple[str, ...], path: Path
 ) -> None:

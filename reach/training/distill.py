@@ -32,6 +32,7 @@ from reach.agents.transfer import network_arguments
 from reach.eval.rollout import rollout, success_summary
 from reach.progress import progress_bar
 from reach.sim import make_env
+from reach.training.checkpoint import load_into
 from reach.training.config import EVAL_SEED_BASE, TrainConfig, task_joints
 from reach.training.fit import FitConfig, fit
 from reach.training.resume import prepare_run
@@ -47,8 +48,6 @@ class Distillation:
 
     def __init__(self, cfg: TrainConfig, run: RunDir, state: dict[str, Any] | None) -> None:
         self.cfg, self.tcfg, self.run = cfg, cfg.transfer, run
-        run.checkpoints.mkdir(parents=True, exist_ok=True)
-        run.write_config(cfg.to_json())
         self.threads = set_threads(0)
         self.arguments = network_arguments(cfg.image_size, task_joints(cfg.task), cfg.transfer)
         torch.manual_seed(cfg.seed)
@@ -56,12 +55,15 @@ class Distillation:
         self.stage, self.updates, self.round_nets = 0, 0, []
         if state is not None:
             saved = state["agent_state"]
-            self.net.load_state_dict(saved["net"])
+            load_into(self.net, saved.get("net"), state.get("path", run.latest))
             self.stage, self.updates = int(saved["stage"]), int(state["step"])
             self.round_nets = list(saved["round_nets"])
-            run.truncate_metrics(self.updates)
         self.data: Frames | None = None
         self.last: dict[str, Any] = {}
+        run.checkpoints.mkdir(parents=True, exist_ok=True)  # once the above is built
+        run.write_config(cfg.to_json())
+        if state is not None:
+            run.truncate_metrics(self.updates)
 
     def train(self) -> dict[str, Any]:
         """Run the stages not yet done; returns the last evaluation."""
@@ -212,6 +214,8 @@ def train_transfer(cfg: TrainConfig) -> dict[str, Any]:
     cfg.validate()
     run, state = prepare_run(cfg)
     try:
-        return Distillation(cfg, run, state).train()
+        with run.discard_on_failed_start(cfg.resume):
+            distillation = Distillation(cfg, run, state)
+        return distillation.train()
     finally:
         run.release()

@@ -28,6 +28,7 @@ from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import progress_bar
 from reach.sim import make_env
 from reach.sim.vector import make_vector_env, set_env_states
+from reach.training.checkpoint import load_into
 from reach.training.config import EVAL_SEED_BASE, TrainConfig
 from reach.training.pretrain import pretrain
 from reach.training.resume import exact_state, load_exact, prepare_run
@@ -82,9 +83,6 @@ class Workspace:
 
     def __init__(self, cfg: TrainConfig, run: RunDir, state: dict[str, Any] | None) -> None:
         self.cfg, self.run, self.state = cfg, run, state
-        run.checkpoints.mkdir(parents=True, exist_ok=True)
-        run.samples.mkdir(exist_ok=True)
-        run.write_config(cfg.to_json())
         self.threads = set_threads(cfg.num_envs if cfg.num_envs > 1 else 0)
         self.envs = make_vector_env(
             cfg.task, cfg.num_envs, "async" if cfg.num_envs > 1 else "sync", **cfg.env_kwargs()
@@ -92,10 +90,9 @@ class Workspace:
         self.agent = cfg.build_agent(self.envs.single_observation_space, self.envs.single_action_space)
         self.step, self.episodes, self.exact = 0, 0, None
         if state is not None:
-            self.agent.load_state_dict(state["agent_state"])
+            load_into(self.agent, state["agent_state"], state.get("path", run.latest))
             self.step, self.episodes = int(state["step"]), int(state["episodes"])
             self.exact = load_exact(run, self.step) if cfg.exact_resume else None
-            run.truncate_metrics(self.step)
         self.acfg = acfg = cfg.agent_config
         space = self.envs.single_observation_space
         # The replay keeps each step's newest frame and stacks again at sample time.
@@ -121,6 +118,13 @@ class Workspace:
         self.shown_eval: float | None = None  # the bar's last greedy success rate
         self.last: dict[str, Any] = {}
         self.sps, self.paused = 0.0, 0.0
+        # Written only once everything above has been built, so a start that fails leaves
+        # the folder as it found it (see train()).
+        run.checkpoints.mkdir(parents=True, exist_ok=True)
+        run.samples.mkdir(exist_ok=True)
+        run.write_config(cfg.to_json())
+        if state is not None:
+            run.truncate_metrics(self.step)
 
     # -- the loop -----------------------------------------------------------------------------
     def train(self, until: Until) -> dict[str, Any]:
@@ -352,6 +356,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     cfg.validate()
     run, state = prepare_run(cfg)
     try:
-        return Workspace(cfg, run, state).train(until)
+        with run.discard_on_failed_start(cfg.resume):
+            workspace = Workspace(cfg, run, state)
+        return workspace.train(until)
     finally:
         run.release()

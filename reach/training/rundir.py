@@ -25,9 +25,11 @@ refused, naming both versions.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections import deque
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +74,37 @@ def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
         if agent in _V1_AGENT_VALUES and isinstance(config.get(agent, {}), dict):
             config[agent] = {**_V1_AGENT_VALUES[agent], **config.get(agent, {})}
     return {**config, "schema_version": SCHEMA_VERSION}
+
+
+_REQUIRED: dict[str, tuple[type, ...] | tuple[str, ...]] = {
+    "task": (str,),
+    "agent": ("dqn", "ddpg", "transfer"),
+    "domain": (str,),
+    "obs_mode": ("pixels", "state"),
+    "image_size": (int,),
+    "frame_stack": (int,),
+    "steps": (int,),
+}
+"""The fields every reader of a run relies on, with their types or allowed values."""
+
+
+def check_config(config: dict[str, Any], source: Path) -> None:
+    """Refuse a run configuration that lacks a field its readers rely on, or holds one of
+    the wrong kind, naming the file and the field."""
+    for key, allowed in _REQUIRED.items():
+        if key not in config:
+            raise ValueError(f"{source}: field {key!r} is missing")
+        value = config[key]
+        if isinstance(allowed[0], type):
+            ok = isinstance(value, allowed) and not isinstance(value, bool)
+            ok = ok and (not isinstance(value, int) or value >= 1)
+            want = "a positive integer" if allowed == (int,) else "a string"
+        else:
+            ok, want = value in allowed, f"one of {', '.join(map(str, allowed))}"
+        if not ok:
+            raise ValueError(f"{source}: field {key!r} must be {want}, got {str(value)[:40]!r}")
+    if not isinstance(config.get(config["agent"]), dict):
+        raise ValueError(f"{source}: field {config['agent']!r} must be an object of its hyperparameters")
 
 
 class RunLockedError(FileExistsError):
@@ -120,6 +153,37 @@ class RunDir:
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         _HELD[key] = fd
+        self.remove_stale_temp_files()
+
+    def remove_stale_temp_files(self) -> int:
+        """Remove the temp files of atomic writes cut short by a kill (``.NAME.*.tmp``, up to
+        the replay memory's size with --exact-resume); safe only under the writer's lock.
+        Returns how many were removed."""
+        removed = 0
+        for folder in (self.root, self.checkpoints, self.samples):
+            for path in folder.glob(".*.tmp") if folder.is_dir() else ():
+                path.unlink(missing_ok=True)
+                removed += 1
+        return removed
+
+    @contextlib.contextmanager
+    def discard_on_failed_start(self, resume: bool) -> Iterator[None]:
+        """Around the set-up of a new run (not a resumed one): if it fails, remove what it
+        wrote, only the layout's own files, and the folder when that leaves it empty, so
+        the same command can be retried."""
+        try:
+            yield
+        except BaseException:
+            if not resume:
+                self.release()
+                for path in (self.config, self.metrics, self.recording, self.lock_path):
+                    path.unlink(missing_ok=True)
+                for folder in (self.samples, self.checkpoints):
+                    if folder.is_dir() and not any(folder.iterdir()):
+                        folder.rmdir()
+                if self.root.is_dir() and not any(self.root.iterdir()):
+                    self.root.rmdir()
+            raise
 
     def release(self) -> None:
         """Drop the writer's lock if this process holds it."""
@@ -142,7 +206,9 @@ class RunDir:
             raise ValueError(f"{self.config} is not valid JSON: {exc}") from exc
         if not isinstance(config, dict):
             raise ValueError(f"{self.config}: expected a JSON object")
-        return migrate(config, self.config)
+        config = migrate(config, self.config)
+        check_config(config, self.config)
+        return config
 
     # -- checkpoints --------------------------------------------------------------------------
     @property
@@ -174,6 +240,7 @@ class RunDir:
         state = load_checkpoint(path)
         if isinstance(state.get("config"), dict):
             state["config"] = migrate(state["config"], path)
+        state["path"] = str(path)  # for messages about it
         return state
 
     def load_latest(self) -> dict[str, Any]:
@@ -231,7 +298,8 @@ class RunDir:
             handle.flush()
 
     def read_metrics(self) -> list[dict[str, Any]]:
-        """Every whole metrics record (a line cut by a kill is skipped)."""
+        """Every whole metrics record with an integer ``step`` (a line cut by a kill, or one
+        written by hand without its step, is skipped)."""
         if not self.metrics.exists():
             return []
         out = []
@@ -240,7 +308,8 @@ class RunDir:
                 record = json.loads(line)
             except json.JSONDecodeError:
                 continue
-            if isinstance(record, dict):
+            step = record.get("step") if isinstance(record, dict) else None
+            if isinstance(step, int) and not isinstance(step, bool):
                 out.append(record)
         return out
 
@@ -264,7 +333,7 @@ class RunDir:
         """Keep only whole records with ``step <= step`` (drops what followed the checkpoint)."""
         if not self.metrics.exists():
             return
-        kept = [r for r in self.read_metrics() if r.get("step", -1) <= step]
+        kept = [r for r in self.read_metrics() if r["step"] <= step]
         atomic_write_text(self.metrics, "".join(f"{json.dumps(r)}\n" for r in kept))
 
     def progress_history(self) -> tuple[list[bool], float | None]:

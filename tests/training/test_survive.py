@@ -254,3 +254,131 @@ def test_sigterm_and_sigint_leave_a_checkpoint_at_the_step_under_way(
     step = load_checkpoint(RunDir(out).latest)["step"]
     assert f"at step {step}:" in lines[0] and step > 0
     assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != "zombie" for p in workers)
+
+
+TRAIN_ARGS = ["--steps", "120", "--image-size", "40", "--eval-every", "60", "--eval-episodes", "1"]
+TRAIN_ARGS += ["--checkpoint-every", "60", "--no-progress", "--dqn.learning-starts", "40"]
+TRAIN_ARGS += ["--dqn.buffer-size", "400", "--dqn.batch-size", "8"]
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A finished 120-step run, copied by each test that changes it."""
+    out = tmp_path_factory.mktemp("survive") / "run"
+    train(_cfg(out))
+    return out
+
+
+def _copy(run: Path, to: Path) -> Path:
+    import shutil
+
+    shutil.copytree(run, to, ignore=shutil.ignore_patterns(".lock"))
+    return to
+
+
+def _other_network(run: Path, to: Path) -> Path:
+    """The run's checkpoint with one layer of another width: a checkpoint of another network
+    under the same configuration."""
+    state = load_checkpoint(RunDir(run).latest)
+    q = state["agent_state"]["q"]
+    name = next(k for k, v in q.items() if v.dim() == 2)
+    q[name] = torch.zeros(q[name].shape[0] // 2, q[name].shape[1])
+    save_checkpoint({k: v for k, v in state.items() if k != "format"}, to)
+    return to
+
+
+def _edit_config(run: Path, edit) -> None:
+    path = RunDir(run).config
+    config = json.loads(path.read_text())
+    edit(config)
+    path.write_text(json.dumps(config))
+
+
+CONFIG_EDITS = [
+    (lambda c: c.pop("task"), "field 'task' is missing"),
+    (lambda c: c.update(image_size="big"), "field 'image_size' must be a positive integer"),
+    (lambda c: c.update(agent="ppo"), "field 'agent' must be one of"),
+    (lambda c: c.update(dqn=3), "field 'dqn' must be an object"),
+    (lambda c: c.update(schema_version=99), "schema version 99"),
+]
+
+
+@pytest.mark.parametrize(("edit", "words"), CONFIG_EDITS)
+@pytest.mark.parametrize("command", ["eval", "record"])
+def test_a_malformed_config_json_is_refused_by_field_in_one_line(
+    finished_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture, edit, words: str, command: str
+) -> None:
+    run = _copy(finished_run, tmp_path / "run")
+    _edit_config(run, edit)
+    before = _snapshot(run)
+    out = tmp_path / ("e.json" if command == "eval" else "e.rrd")
+    capsys.readouterr()
+    assert main([command, str(run), "--out", str(out), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert words in err and "config.json" in err and len(err.splitlines()) == 1, err
+    assert _snapshot(run) == before and not out.exists()
+
+
+@pytest.mark.parametrize("command", ["eval", "record", "train"])
+def test_a_checkpoint_of_another_network_is_refused_by_name(
+    finished_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture, command: str
+) -> None:
+    run = _copy(finished_run, tmp_path / "run")
+    if command == "train":
+        _other_network(run, RunDir(run).latest)
+        argv = ["train", "--out", str(run), "--resume", *TRAIN_ARGS]
+        where = RunDir(run).latest
+    else:
+        where = _other_network(run, tmp_path / "other.pt")
+        argv = [command, str(run), "--checkpoint", str(where), "--episodes", "1"]
+        argv += ["--out", str(tmp_path / ("e.json" if command == "eval" else "e.rrd"))]
+    before = _snapshot(run)
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"checkpoint {where} is of another network: size mismatch" in err, err
+    assert len(err.splitlines()) == 1 and len(err) < 400
+    assert _snapshot(run) == before
+
+
+def test_a_failed_start_leaves_nothing_so_the_command_can_be_retried(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    out = tmp_path / "run"
+    capsys.readouterr()
+    assert main(["train", "--out", str(out), *TRAIN_ARGS, "--image-size", "3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "too small" in err and len(err.splitlines()) == 1, err
+    assert not out.exists()
+    kept = tmp_path / "kept"  # a folder that held other files keeps them, and only them
+    kept.mkdir()
+    (kept / "notes.txt").write_text("mine")
+    assert main(["train", "--out", str(kept), *TRAIN_ARGS, "--image-size", "3"]) == 2
+    assert sorted(p.name for p in kept.iterdir()) == ["notes.txt"]
+    assert main(["train", "--out", str(out), *TRAIN_ARGS]) == 0
+
+
+def test_a_metrics_line_without_its_step_does_not_strand_the_run(finished_run: Path, tmp_path: Path) -> None:
+    run = RunDir(_copy(finished_run, tmp_path / "run"))
+    (run.checkpoints / "step_60.pt").replace(run.latest)  # back to step 60
+    with run.metrics.open("a") as handle:
+        handle.write('{"eval/success_rate": 0.5}\n{"step": "x"}\n')
+    assert main(["train", "--out", str(run.root), "--resume", *TRAIN_ARGS]) == 0
+    assert load_checkpoint(run.latest)["step"] == 120
+    records = [json.loads(line) for line in run.metrics.read_text().splitlines()]
+    assert all(isinstance(r.get("step"), int) for r in records)
+    assert [r["step"] for r in records] == sorted(r["step"] for r in records)
+
+
+def test_stale_temp_files_of_cut_writes_are_removed_at_the_next_start(
+    finished_run: Path, tmp_path: Path
+) -> None:
+    run = RunDir(_copy(finished_run, tmp_path / "run"))
+    stale = [run.checkpoints / ".latest.pt.k2j4.tmp", run.root / ".metrics.jsonl.x1.tmp"]
+    stale.append(run.checkpoints / ".exact_60.npz.q9.tmp")
+    for path in stale:
+        path.write_bytes(b"\0" * 1000)
+    (run.root / "notes.tmp").write_text("not ours")
+    assert main(["train", "--out", str(run.root), "--resume", *TRAIN_ARGS]) == 0
+    assert not any(p.exists() for p in stale)
+    assert (run.root / "notes.tmp").exists()
