@@ -22,7 +22,10 @@ PR_SET_PDEATHSIG = 1
 
 
 def die_with_parent() -> None:
-    """Make this process end when its parent does (call first thing in a worker)."""
+    """Make this process end when its parent does (call first thing in a worker), and leave
+    Ctrl-C to the parent: the terminal sends SIGINT to the whole process group, and the
+    parent stops its workers itself after saving where it was."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()
     if sys.platform.startswith("linux"):
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)

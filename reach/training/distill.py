@@ -20,6 +20,7 @@ the checkpoint), so they are the same frames.
 
 from __future__ import annotations
 
+import signal
 import time
 from typing import Any
 
@@ -30,11 +31,12 @@ from reach.agents.runtime import set_threads
 from reach.agents.student import build_network
 from reach.agents.transfer import network_arguments
 from reach.eval.rollout import rollout, success_summary
-from reach.progress import progress_bar
+from reach.lifetime import RunStoppedError, StopRequests
+from reach.progress import abandon, progress_bar
 from reach.sim import make_env
 from reach.training.checkpoint import load_into
 from reach.training.config import EVAL_SEED_BASE, TrainConfig, task_joints
-from reach.training.fit import FitConfig, fit
+from reach.training.fit import FitConfig, FitStoppedError, fit
 from reach.training.resume import prepare_run
 from reach.training.rundir import SCHEMA_VERSION, RunDir
 from reach.training.supervised import Frames, collect_frames, episode_seeds_for
@@ -53,17 +55,22 @@ class Distillation:
         torch.manual_seed(cfg.seed)
         self.net = build_network(self.arguments)
         self.stage, self.updates, self.round_nets = 0, 0, []
+        self.resume_fit: dict[str, Any] | None = None
+        self.stop = StopRequests()
         if state is not None:
             saved = state["agent_state"]
             load_into(self.net, saved.get("net"), state.get("path", run.latest))
             self.stage, self.updates = int(saved["stage"]), int(state["step"])
             self.round_nets = list(saved["round_nets"])
+            self.resume_fit = saved.get("fit")  # stopped inside a stage's fit
+            if self.resume_fit is not None:
+                self.updates -= int(self.resume_fit["done"])
         self.data: Frames | None = None
         self.last: dict[str, Any] = {}
         run.checkpoints.mkdir(parents=True, exist_ok=True)  # once the above is built
         run.write_config(cfg.to_json())
         if state is not None:
-            run.truncate_metrics(self.updates)
+            run.truncate_metrics(int(state["step"]))
 
     def train(self) -> dict[str, Any]:
         """Run the stages not yet done; returns the last evaluation."""
@@ -74,6 +81,13 @@ class Distillation:
             f"{tcfg.rooms} rooms, {tcfg.dagger_rounds} DAgger rounds, {self.threads} torch thread(s)"
             + (f"; resuming after stage {self.stage}" if self.stage else "")
         )
+        with self.stop:
+            return self.stages()
+
+    def stages(self) -> dict[str, Any]:
+        """The stages not yet done, in order (SIGTERM and SIGINT stop them between batches
+        of a fit, with a checkpoint there, or during rendering, which starts again)."""
+        cfg, tcfg = self.cfg, self.tcfg
         started = time.perf_counter()
         self.data = self.collect(
             "teacher", episode_seeds_for(cfg.seed, tcfg.rooms, TEACHER_STREAM), None, 0.0
@@ -91,13 +105,14 @@ class Distillation:
                 continue  # this round was fitted before the interruption: its frames are back
             if r == len(self.round_nets):
                 self.round_nets.append(driver)
-            self.run.log(
-                {
-                    "step": self.updates,
-                    "dagger/round": r + 1,
-                    "dagger/student_success": float(frames.success.mean()),
-                }
-            )
+            if self.resume_fit is None:  # else logged before the stop
+                self.run.log(
+                    {
+                        "step": self.updates,
+                        "dagger/round": r + 1,
+                        "dagger/student_success": float(frames.success.mean()),
+                    }
+                )
             self.fit(tcfg.dagger_updates, f"dagger {r + 1}")
             self.finish_stage(started)
         print(f"done: {self.stage} stages, {self.updates} updates; last eval {self.last}")
@@ -114,9 +129,15 @@ class Distillation:
         started = time.perf_counter()
         student = None if driver is None else (self.arguments, driver)
         frames = tcfg.frames_per_room if driver is None else tcfg.dagger_frames
-        with progress_bar(
-            total=len(seeds), desc=f"{what}: render", unit="ep", disable=not cfg.progress
-        ) as bar:
+        bar = progress_bar(total=len(seeds), desc=f"{what}: render", unit="ep", disable=not cfg.progress)
+
+        def rendered(episodes: int) -> None:
+            bar.update(episodes)
+            if self.stop.requested:
+                abandon(bar)
+                raise self.stopped(f"while rendering {what}: the frames are rendered again on --resume")
+
+        with bar:
             data = collect_frames(
                 cfg.task,
                 cfg.env_kwargs(),
@@ -128,7 +149,7 @@ class Distillation:
                 tcfg.teacher,
                 student,
                 beta,
-                bar.update,
+                rendered,
             )
         key = what.replace(" ", "")
         self.run.log(
@@ -161,10 +182,24 @@ class Distillation:
                 self.run.log({"step": logged + i + 1, **{f"loss/{k}": v for k, v in losses.items()}})
 
         started = time.perf_counter()
+        resume, self.resume_fit = self.resume_fit, None
         try:
-            fit(self.net, self.data, fit_cfg, cfg.seed * 7919 + self.stage, tcfg.discrete, tick)
-        finally:
-            bar.close()
+            fit(
+                self.net,
+                self.data,
+                fit_cfg,
+                cfg.seed * 7919 + self.stage,
+                tcfg.discrete,
+                tick,
+                stop=lambda: self.stop.requested,
+                resume=resume,
+            )
+        except FitStoppedError as stopped:
+            abandon(bar)
+            done = int(stopped.state["done"])
+            self.save(self.updates + done, fit_state=stopped.state)
+            raise self.stopped(f"in {what} after batch {done} of {updates}") from None
+        bar.close()
         self.updates += updates
         self.run.log(
             {"step": self.updates, f"fit/{what.replace(' ', '')}_seconds": time.perf_counter() - started}
@@ -181,13 +216,30 @@ class Distillation:
                 "train/seconds": time.perf_counter() - started,
             }
         )
+        self.save(self.updates)
+
+    def save(self, step: int, fit_state: dict[str, Any] | None = None) -> None:
+        """A checkpoint after the finished stages (and within the stage whose fit stopped)."""
+        agent_state = {"net": self.net.state_dict(), "stage": self.stage, "round_nets": self.round_nets}
+        if fit_state is not None:
+            agent_state["fit"] = fit_state
         payload = {
             "config": {"schema_version": SCHEMA_VERSION, **self.cfg.to_json()},
-            "agent_state": {"net": self.net.state_dict(), "stage": self.stage, "round_nets": self.round_nets},
-            "step": self.updates,
+            "agent_state": agent_state,
+            "step": step,
             "episodes": 0,
         }
-        self.run.save(payload, self.updates, self.cfg.keep_checkpoints)
+        self.run.save(payload, step, self.cfg.keep_checkpoints)
+
+    def stopped(self, where: str) -> RunStoppedError:
+        """The error a stop by signal ends the run with: where it stopped, how it goes on."""
+        signum = self.stop.signum or signal.SIGTERM
+        latest = self.run.latest if self.run.latest.exists() else None
+        kept = f"checkpoint {latest} kept" if latest else "no checkpoint yet"
+        return RunStoppedError(
+            signum,
+            f"stopped by {signal.Signals(signum).name} {where}; {kept}; continue with --resume",
+        )
 
     @torch.no_grad()
     def evaluate(self) -> dict[str, float]:

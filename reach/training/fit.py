@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -50,6 +51,15 @@ def action_loss(out: torch.Tensor, labels: torch.Tensor, discrete: bool) -> torc
     return F.mse_loss(torch.tanh(out), labels.float())
 
 
+class FitStoppedError(Exception):
+    """A fit stopped between batches on request; ``state`` continues it (:func:`fit`'s
+    ``resume``): batches done, the batch generator's, optimiser's and schedule's state."""
+
+    def __init__(self, state: dict[str, Any]) -> None:
+        super().__init__(f"fit stopped after batch {state['done']}")
+        self.state = state
+
+
 def fit(
     net: PerceptionNet,
     frames: Frames,
@@ -57,21 +67,31 @@ def fit(
     seed: int,
     discrete: bool = True,
     on_update: Callable[[int, dict[str, float]], None] | None = None,
+    stop: Callable[[], bool] | None = None,
+    resume: dict[str, Any] | None = None,
 ) -> dict[str, float]:
     """Fit ``net`` to ``frames`` for ``cfg.updates`` batches drawn with ``seed``; returns the
-    mean losses of the last 100 batches. ``on_update(i, losses)`` after each batch."""
+    mean losses of the last 100 batches. ``on_update(i, losses)`` after each batch; when
+    ``stop()`` is true after a batch, :class:`FitStoppedError` carries the state that ``resume``
+    takes to go on exactly where it stopped."""
     if len(frames) == 0:
         raise ValueError("fit: no frames to fit")
     generator = torch.Generator().manual_seed(seed)
     optimizer = adam(net.parameters(), lr=cfg.learning_rate)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(1, cfg.updates))
+    first = 0
+    if resume is not None:
+        first = int(resume["done"])
+        generator.set_state(resume["generator"])
+        optimizer.load_state_dict(resume["optimizer"])
+        schedule.load_state_dict(resume["schedule"])
     images = torch.from_numpy(frames.images)
     states = torch.from_numpy(frames.states)
     actions = torch.from_numpy(frames.actions)
     pixels = torch.from_numpy(frames.pixels)
     recent: list[dict[str, float]] = []
     net.train()
-    for i in range(cfg.updates):
+    for i in range(first, cfg.updates):
         idx = torch.randint(len(frames), (cfg.batch_size,), generator=generator)
         batch, shift = augment(images[idx], cfg, generator)
         predicted, out, points = net(batch)
@@ -97,5 +117,15 @@ def fit(
         recent = [*recent[-99:], values]
         if on_update is not None:
             on_update(i, values)
+        if stop is not None and stop() and i + 1 < cfg.updates:
+            net.eval()
+            raise FitStoppedError(
+                {
+                    "done": i + 1,
+                    "generator": generator.get_state(),
+                    "optimizer": optimizer.state_dict(),
+                    "schedule": schedule.state_dict(),
+                }
+            )
     net.eval()
-    return {k: float(np.mean([r[k] for r in recent])) for k in recent[0]}
+    return {k: float(np.mean([r[k] for r in recent])) for k in recent[0]} if recent else {}

@@ -258,10 +258,13 @@ def collect_frames(
             put(collect_chunk(chunk), len(chunk.seeds))
     else:
         spawn = mp.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=spawn, initializer=die_with_parent) as pool:
+        pool = ProcessPoolExecutor(workers, mp_context=spawn, initializer=die_with_parent)
+        try:
             futures = [pool.submit(collect_chunk, chunk) for chunk in chunks]
             for future, chunk in zip(futures, chunks, strict=True):  # in order: placement fixed
                 put(future.result(), len(chunk.seeds))
+        finally:  # on a stop, the chunks not yet started are dropped, not rendered
+            pool.shutdown(wait=True, cancel_futures=True)
     offsets = np.cumsum([0] + [len(c.seeds) for c in chunks[:-1]])
     return Frames(
         images[:n],

@@ -13,7 +13,7 @@ from reach.agents.student import StudentPolicy
 from reach.agents.teachers import make_teacher
 from reach.agents.transfer import TransferConfig, network_arguments
 from reach.sim import get_task
-from reach.training.fit import FitConfig, fit
+from reach.training.fit import FitConfig, FitStoppedError, fit
 from reach.training.supervised import Frames, collect_frames, episode_seeds_for
 from reach.vision.presets import CANONICAL
 
@@ -93,6 +93,31 @@ def test_the_fit_learns_the_state_of_frames_it_sees() -> None:
     after = state_errors(net.estimate(frames.images), frames.states, 3)["target_m"].mean()
     assert set(losses) == {"state", "keypoints", "heatmap", "action"}
     assert after < 0.5 * before
+
+
+def test_a_fit_stopped_between_batches_resumes_to_the_uninterrupted_weights() -> None:
+    frames = _frames()
+    cfg = FitConfig(updates=12, batch_size=4)
+
+    def net() -> PerceptionNet:
+        torch.manual_seed(0)
+        return PerceptionNet(64, 3, PerceptionConfig(channels=(8, 16), keypoints=8, hidden=32), 9)
+
+    whole = net()
+    fit(whole, frames, cfg, 3)
+    stopped = net()
+    with pytest.raises(FitStoppedError) as info:
+        fit(stopped, frames, cfg, 3, stop=lambda: True)
+    state = info.value.state
+    assert state["done"] == 1
+    for _ in range(3):  # stopped again and again, resumed each time
+        with pytest.raises(FitStoppedError) as info:
+            fit(stopped, frames, cfg, 3, stop=lambda: True, resume=state)
+        assert info.value.state["done"] == state["done"] + 1
+        state = info.value.state
+    fit(stopped, frames, cfg, 3, resume=state)
+    for a, b in zip(whole.state_dict().values(), stopped.state_dict().values(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
 
 
 def test_perception_refuses_images_too_small_and_bad_shapes() -> None:
