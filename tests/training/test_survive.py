@@ -382,3 +382,66 @@ def test_stale_temp_files_of_cut_writes_are_removed_at_the_next_start(
     assert main(["train", "--out", str(run.root), "--resume", *TRAIN_ARGS]) == 0
     assert not any(p.exists() for p in stale)
     assert (run.root / "notes.tmp").exists()
+
+
+FAULT_ARGS = ["--obs-mode", "state", "--steps", "600", "--checkpoint-every", "50", "--eval-every", "200"]
+FAULT_ARGS += ["--eval-episodes", "1", "--sample-frames", "2", "--no-progress", "--exact-resume"]
+FAULT_ARGS += ["--dqn.learning-starts", "50", "--dqn.buffer-size", "400", "--dqn.batch-size", "8"]
+KILLS = 20
+
+
+def _comparable(records: list[dict]) -> list[dict]:
+    """Metrics records without the wall-clock figures."""
+    return [{k: v for k, v in r.items() if k != "train/steps_per_s"} for r in records]
+
+
+KILLER = """
+import json, os, random, shutil, signal, sys, time
+os.environ.setdefault("MUJOCO_GL", "egl")
+from reach.cli import main
+from reach.training.rundir import RunDir
+
+out, kills_wanted, argv = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+rng, kills, attempts = random.Random(0), 0, 0
+while True:
+    attempts += 1
+    resume = ["--resume"] if RunDir(out).resumable else []
+    child = os.fork()  # from a process that has imported everything and run nothing
+    if child == 0:
+        sys.stdout = open(os.devnull, "w")
+        os._exit(main([*argv, "--out", out, *resume]))
+    deadline = time.monotonic() + (rng.uniform(0.3, 3.0) if kills < kills_wanted else 300)
+    ended = False
+    while not ended and time.monotonic() < deadline:
+        ended = os.waitpid(child, os.WNOHANG) != (0, 0)
+        time.sleep(0.01)
+    if not ended:
+        os.kill(child, signal.SIGKILL)  # no handler runs; a write may be cut anywhere
+        os.waitpid(child, 0)
+        kills += 1
+        continue
+    if kills >= kills_wanted:
+        break
+    shutil.rmtree(out)  # finished before its kill: again from scratch, for the kills left
+print(json.dumps({"kills": kills, "attempts": attempts}))
+"""
+
+
+def test_kill_9_at_20_random_moments_loses_and_repeats_nothing(tmp_path: Path) -> None:
+    whole = tmp_path / "whole"
+    assert main(["train", *FAULT_ARGS, "--out", str(whole)]) == 0
+    out = tmp_path / "killed"
+    script = tmp_path / "killer.py"
+    script.write_text(KILLER)
+    argv = [sys.executable, str(script), str(out), str(KILLS), "train", *FAULT_ARGS]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["kills"] == KILLS and result["attempts"] > KILLS
+    run, reference = RunDir(out), RunDir(whole)
+    assert _comparable(run.read_metrics()) == _comparable(reference.read_metrics())
+    mine, theirs = load_checkpoint(run.latest), load_checkpoint(reference.latest)
+    assert mine["step"] == theirs["step"] == 600
+    for name, weights in theirs["agent_state"]["q"].items():
+        torch.testing.assert_close(mine["agent_state"]["q"][name], weights, rtol=0, atol=0)
+    assert not list(run.root.rglob(".*.tmp"))
