@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import importlib
 import inspect
+import os
 import sys
 from dataclasses import dataclass
 from typing import Annotated, Union
@@ -95,8 +98,13 @@ def main(argv: list[str] | None = None) -> int:
     if isinstance(cmd, Bench):
         cmd = cmd.which
     module, function = RUNNERS[type(cmd)].split(":")
+    quiet = bool(getattr(cmd, "quiet", False))
+    if quiet and hasattr(cmd, "progress"):
+        cmd = dataclasses.replace(cmd, progress=False)
     try:
-        getattr(importlib.import_module(module), function)(cmd)
+        sink = open(os.devnull, "w") if quiet else contextlib.nullcontext(sys.stdout)  # noqa: SIM115
+        with sink as out, contextlib.redirect_stdout(out):
+            getattr(importlib.import_module(module), function)(cmd)
     except (ValueError, FileNotFoundError, FileExistsError) as exc:
         print(f"reach: error: {exc}", file=sys.stderr)
         return 2

@@ -3,16 +3,75 @@
 from __future__ import annotations
 
 import os
+import socket
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
+from urllib.parse import urlparse
 
 import rerun as rr
 
 
+def viewer_url(connect: str) -> str:
+    """A rerun gRPC URL from ``--connect``'s value (a URL, or a port on this machine),
+    refused in one line unless something listens there: a viewer (``rerun``), or a relay
+    (``rerun --serve-relay``), or ``rerun --save FILE``."""
+    url = f"rerun+http://127.0.0.1:{connect}/proxy" if connect.isdigit() else connect
+    parsed = urlparse(url)
+    if parsed.scheme not in ("rerun", "rerun+http", "rerun+https") or not parsed.hostname:
+        raise ValueError(f"connect: expected a port or rerun+http://HOST:PORT/proxy, got {connect!r}")
+    try:
+        with socket.create_connection((parsed.hostname, parsed.port or 9876), timeout=3):
+            pass
+    except OSError as exc:
+        raise ValueError(f"connect: no rerun viewer listens at {url} ({exc.strerror or exc})") from None
+    return url
+
+
+def _flush(rec: rr.RecordingStream, url: str | None) -> None:
+    """Flush ``rec``; a live viewer that went away costs a warning, never the file."""
+    try:
+        rec.flush()
+    except RuntimeError as exc:
+        if url is None:
+            raise
+        print(f"reach: warning: the live stream to {url} was lost ({exc})", file=sys.stderr)
+
+
+class LiveStream:
+    """Metrics and frames of a training run streamed to a running rerun viewer as they are
+    logged (the run's train.rrd is written as usual)."""
+
+    def __init__(self, url: str, application_id: str = "reach-train") -> None:
+        self.url = url
+        self.rec = rr.RecordingStream(application_id)
+        self.rec.set_sinks(rr.GrpcSink(url))
+
+    def scalars(self, record: dict[str, Any]) -> None:
+        """One metrics record: each number as a scalar on the ``step`` timeline."""
+        self.rec.set_time("step", sequence=int(record["step"]))
+        for key, value in record.items():
+            if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
+                self.rec.log(key, rr.Scalars(float(value)))
+
+    def frame(self, step: int, png: bytes) -> None:
+        """An observation frame (PNG bytes)."""
+        self.rec.set_time("step", sequence=step)
+        self.rec.log("samples/observation", rr.EncodedImage(contents=png, media_type="image/png"))
+
+    def close(self) -> None:
+        _flush(self.rec, self.url)
+        self.rec.disconnect()
+
+
 @contextmanager
-def recording(path: str | os.PathLike[str], application_id: str = "reach") -> Iterator[rr.RecordingStream]:
-    """A ``RecordingStream`` saving to ``path``; the file appears only once it is complete."""
+def recording(
+    path: str | os.PathLike[str], application_id: str = "reach", connect: str | None = None
+) -> Iterator[rr.RecordingStream]:
+    """A ``RecordingStream`` saving to ``path``, and streaming to the viewer at the gRPC URL
+    ``connect`` too when given; the file appears only once it is complete."""
     path = Path(path)
     if path.suffix != ".rrd":
         raise ValueError(f"recording path must end in .rrd, got {path}")
@@ -22,10 +81,13 @@ def recording(path: str | os.PathLike[str], application_id: str = "reach") -> It
     # on a starved CPU a recording came out of many small chunks, 4x its usual size.
     batching = rr.ChunkBatcherConfig(flush_tick=3600.0, flush_num_bytes=2 * 2**20)
     rec = rr.RecordingStream(application_id, batcher_config=batching)
-    rec.save(str(tmp))
+    if connect is None:
+        rec.save(str(tmp))
+    else:
+        rec.set_sinks(rr.FileSink(str(tmp)), rr.GrpcSink(connect))
     try:
         yield rec
-        rec.flush()
+        _flush(rec, connect)
         rec.disconnect()
         os.replace(tmp, path)
     finally:

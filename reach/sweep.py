@@ -102,6 +102,8 @@ class SweepConfig:
     """CPUs of the embedded local Ray (default: this machine's cores)."""
     progress: bool = True
     """Show the live trial states and overall ETA."""
+    quiet: bool = False
+    """Print nothing but errors: no progress, no summary (files are written as usual)."""
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,17 @@ import reach  # noqa: F401  (registers the envs)
 
 def _read_recording(path: Path) -> tuple[set[str], dict[str, list[tuple[int, float]]]]:
     """An .rrd file read back with rerun's reader: every entity path, and each scalar entity's
-    (step, value) pairs by metric name."""
+    (step, value) pairs by metric name (of every recording the file holds)."""
     from rerun.chunk import RrdReader
 
     entities: set[str] = set()
     scalars: dict[str, list[tuple[int, float]]] = {}
-    for chunk in RrdReader(path).stream():
+    reader = RrdReader(path)
+    stores = reader.recordings()
+    chunks = (
+        [c for store in stores for c in reader.stream(store=store)] if len(stores) > 1 else reader.stream()
+    )
+    for chunk in chunks:
         entities.add(chunk.entity_path)
         batch = chunk.to_record_batch()
         if "Scalars:scalars" in batch.schema.names and "step" in batch.schema.names:

@@ -46,3 +46,23 @@ def test_a_training_run_logged_to_a_file_holds_plain_lines(tmp_path: Path) -> No
     assert "\r" not in text
     lines = [line for line in text.splitlines() if line.startswith("train: ")]
     assert lines and lines[-1].startswith("train: 120/120 step (100%)")
+
+
+def test_quiet_prints_nothing_but_writes_the_files(tmp_path: Path, capsys) -> None:
+    from reach.cli import main
+
+    run = tmp_path / "run"
+    argv = ["train", "--out", str(run), "--steps", "120", "--image-size", "40", "--eval-every", "60"]
+    argv += ["--eval-episodes", "1", "--checkpoint-every", "120", "--dqn.learning-starts", "40"]
+    argv += ["--dqn.buffer-size", "400", "--dqn.batch-size", "8", "--quiet"]
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert main(["eval", str(run), "--out", str(tmp_path / "e.json"), "--episodes", "2", "--quiet"]) == 0
+    assert main(["record", str(run), "--out", str(tmp_path / "e.rrd"), "--episodes", "1", "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == ""
+    assert (run / "checkpoints" / "latest.pt").exists()
+    assert (tmp_path / "e.json").exists() and (tmp_path / "e.rrd").exists()
+    # errors still speak
+    assert main(["eval", str(run), "--out", "/proc/e.json", "--quiet"]) == 2
+    assert capsys.readouterr().err.startswith("reach: error: out: cannot write")

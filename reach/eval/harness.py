@@ -62,6 +62,8 @@ class EvalConfig:
     (and the evaluation stops, keeping what finished)."""
     progress: bool = True
     """Show a progress bar."""
+    quiet: bool = False
+    """Print nothing but errors: no progress, no summary (files are written as usual)."""
 
 
 def episode_seeds(seed: int, episodes: int) -> list[int]:

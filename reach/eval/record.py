@@ -23,7 +23,7 @@ from reach.eval.harness import episode_seeds, load_run
 from reach.eval.policy import policy_for
 from reach.eval.rollout import rollout
 from reach.progress import progress_bar
-from reach.recording import recording
+from reach.recording import recording, viewer_url
 from reach.training.config import env_kwargs_from
 from reach.training.rundir import RunDir
 from reach.vision.domains import ReadingsRenderer, check_domain
@@ -51,6 +51,13 @@ class RecordConfig:
     """Record exactly these episode seeds instead (e.g. the worst ones of an eval JSON)."""
     policy: str | None = None
     """Which of the run's policies (as ``reach eval --policy``; default: the run's own)."""
+    connect: str | None = None
+    """Also stream the episodes live to a running rerun viewer: its gRPC URL
+    (rerun+http://HOST:PORT/proxy) or a port on this machine."""
+    progress: bool = True
+    """Show a progress bar."""
+    quiet: bool = False
+    """Print nothing but errors: no progress, no summary (files are written as usual)."""
 
 
 def blueprint(readings: bool) -> rrb.Blueprint:
@@ -107,15 +114,17 @@ def record_run(cfg: RecordConfig) -> Path:
     if cfg.out.suffix != ".rrd":
         raise ValueError(f"out: expected a .rrd path, got {cfg.out}")
     check_domain(cfg.domain)
+    url = viewer_url(cfg.connect) if cfg.connect else None
     checkpoint = cfg.checkpoint or RunDir(cfg.run).latest
     config, _ = load_run(cfg.run, checkpoint)
     seeds = list(cfg.episode_seeds) or episode_seeds(cfg.seed, cfg.episodes)
     env = make_env(config["task"], **env_kwargs_from(config, cfg.domain))
     act = policy_for(str(cfg.run), str(checkpoint), config, env, cfg.policy)
     readings = cfg.domain.startswith("readings:")
-    with recording(cfg.out, "reach-record") as rec:
+    with recording(cfg.out, "reach-record", url) as rec:
         rec.send_blueprint(blueprint(readings))
-        for episode, seed in enumerate(progress_bar(seeds, desc="record", unit="ep")):
+        bar = progress_bar(seeds, desc="record", unit="ep", disable=not cfg.progress)
+        for episode, seed in enumerate(bar):
 
             def log(
                 _: int, step: int, obs: Any, info: dict[str, Any], action: Any, reward: float | None

@@ -75,6 +75,8 @@ class StudyConfig:
     """Evaluation worker processes."""
     progress: bool = True
     """Show progress bars."""
+    quiet: bool = False
+    """Print nothing but errors: no progress, no summary (files are written as usual)."""
     dqn: DQNConfig = field(default_factory=DQNConfig)
     """DQN hyperparameters of every run (``--agent dqn``)."""
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)

@@ -127,6 +127,11 @@ class TrainConfig:
     """auto (CUDA when present), cpu or cuda."""
     progress: bool = True
     """Show a progress bar."""
+    connect: str | None = None
+    """Also stream the metrics and sample frames live to a running rerun viewer: its gRPC
+    URL (rerun+http://HOST:PORT/proxy) or a port on this machine."""
+    quiet: bool = False
+    """Print nothing but errors: no progress, no summary (files are written as usual)."""
     dqn: DQNConfig = field(default_factory=DQNConfig)
     """DQN hyperparameters."""
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)

@@ -33,6 +33,7 @@ from reach.agents.transfer import network_arguments
 from reach.eval.rollout import rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import abandon, progress_bar
+from reach.recording import viewer_url
 from reach.sim import make_env
 from reach.training.checkpoint import load_into
 from reach.training.config import EVAL_SEED_BASE, TrainConfig, task_joints
@@ -264,10 +265,12 @@ class Distillation:
 def train_transfer(cfg: TrainConfig) -> dict[str, Any]:
     """``reach train --agent transfer``: validate, open the run directory, run the stages."""
     cfg.validate()
+    url = viewer_url(cfg.connect) if cfg.connect else None
     run, state = prepare_run(cfg)
     try:
         with run.discard_on_failed_start(cfg.resume):
             distillation = Distillation(cfg, run, state)
+        run.stream(url)
         return distillation.train()
     finally:
         run.release()

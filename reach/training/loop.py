@@ -26,6 +26,7 @@ from reach.agents.runtime import set_threads
 from reach.eval.rollout import greedy, rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import progress_bar
+from reach.recording import viewer_url
 from reach.sim import make_env
 from reach.sim.vector import make_vector_env, set_env_states
 from reach.training.checkpoint import load_into
@@ -257,7 +258,7 @@ class Workspace:
         ):
             ok, png = cv2.imencode(".png", cv2.cvtColor(self.obs[0][..., -3:], cv2.COLOR_RGB2BGR))
             if ok:
-                self.run.sample_path(self.step).write_bytes(png.tobytes())
+                self.run.write_sample(self.step, png.tobytes())
         self.autoreset = terminated | truncated
         self.obs, self.obs_aux = next_obs, next_aux
         self.step += cfg.num_envs
@@ -354,10 +355,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         return train_transfer(cfg)
     until = Until(cfg.steps, cfg.time_limit, time.perf_counter())
     cfg.validate()
+    url = viewer_url(cfg.connect) if cfg.connect else None
     run, state = prepare_run(cfg)
     try:
         with run.discard_on_failed_start(cfg.resume):
             workspace = Workspace(cfg, run, state)
+        run.stream(url)
         return workspace.train(until)
     finally:
         run.release()

@@ -125,6 +125,9 @@ class RunDir:
         self.checkpoints = self.root / "checkpoints"
         self.samples = self.root / "samples"
         self.recording = self.root / "train.rrd"
+        self.live: Any = None
+        """A :class:`reach.recording.LiveStream` each metrics record and sample frame also
+        goes to, when the run streams to a viewer."""
 
     # -- the writer's lock -------------------------------------------------------------------
     @property
@@ -185,8 +188,19 @@ class RunDir:
                     self.root.rmdir()
             raise
 
+    def stream(self, url: str | None) -> None:
+        """Also send each metrics record and sample frame to the rerun viewer at ``url``
+        (``None``: do not), until :meth:`release`."""
+        if url is not None:
+            from reach.recording import LiveStream
+
+            self.live = LiveStream(url)
+
     def release(self) -> None:
-        """Drop the writer's lock if this process holds it."""
+        """End a live stream, and drop the writer's lock if this process holds it."""
+        if self.live is not None:
+            live, self.live = self.live, None
+            live.close()
         fd = _HELD.pop(self.root.resolve(), None)
         if fd is not None:
             os.close(fd)  # closing the descriptor releases the lock
@@ -296,6 +310,14 @@ class RunDir:
         with self.metrics.open("a", encoding="utf-8") as handle:
             handle.write(json.dumps(record) + "\n")
             handle.flush()
+        if self.live is not None:
+            self.live.scalars(record)
+
+    def write_sample(self, step: int, png: bytes) -> None:
+        """Save the observation frame logged at ``step`` (PNG bytes)."""
+        self.sample_path(step).write_bytes(png)
+        if self.live is not None:
+            self.live.frame(step, png)
 
     def read_metrics(self) -> list[dict[str, Any]]:
         """Every whole metrics record with an integer ``step`` (a line cut by a kill, or one
