@@ -215,6 +215,96 @@ def perception_table(evals: list[tuple[Path, dict]]) -> list[str]:
     return [*lines, ""]
 
 
+def _difference(data: dict[str, Any], a: str, b: str) -> tuple[float, list[float], int] | None:
+    """Success of ``a`` minus that of ``b`` on the same episodes (the eval's paired entry,
+    turned round when it was written as ``b - a``): mean, 95% interval, episodes."""
+    paired = data.get("paired", {})
+    if f"{a} - {b}" in paired:
+        d = paired[f"{a} - {b}"]["success_rate"]
+        return d["mean"], list(d["ci95"]), int(paired[f"{a} - {b}"].get("n", data["episodes"]))
+    if f"{b} - {a}" in paired:
+        d = paired[f"{b} - {a}"]["success_rate"]
+        lo, hi = d["ci95"]
+        return -d["mean"], [-hi, -lo], int(paired[f"{b} - {a}"].get("n", data["episodes"]))
+    return None
+
+
+def _pct(mean: float, ci: list[float] | None, signed: bool = False) -> str:
+    f = "+.1%" if signed else ".0%"
+    return f"{mean:{f}}" + (f" [{ci[0]:{f}}, {ci[1]:{f}}]" if ci else "")
+
+
+def findings(evals: list[tuple[Path, dict]]) -> list[str]:
+    """The summary: per trained policy (its seeds pooled), the in-domain success, the paired
+    change to each other evaluation domain, and what readings of the joints recover."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for _, data in evals:
+        config = _run_config(Path(data["run"])) or {}
+        key = (_agent_label(config, data), str(config.get("task", "?")), str(config.get("domain", "?")))
+        groups.setdefault(key, []).append(data)
+    lines = []
+    for (agent, task, trained), datas in groups.items():
+        who = f"{agent} trained on `{trained}` ({task}, {len(datas)} seed{'s' if len(datas) > 1 else ''})"
+        own = [d["domains"][trained]["success_rate"] for d in datas if trained in d["domains"]]
+        if own:
+            if len(own) > 1:
+                agg = across_seeds(own)
+                lines.append(f"- {who}: in-domain success {_pct(agg['mean'], agg['ci95'])} across seeds.")
+            else:
+                entry = next(d for d in datas if trained in d["domains"])["domains"][trained]
+                lines.append(f"- {who}: in-domain success {_pct(entry['success_rate'], entry['ci95'])}.")
+        domains = list(dict.fromkeys(dom for d in datas for dom in d["domains"]))
+        for dom in domains:
+            if dom == trained:
+                continue
+            base = dom.split(":", 1)[1].split(":")[0] if dom.startswith("readings:") else None
+            against = base if base in domains else trained
+            diffs = [x for x in (_difference(d, dom, against) for d in datas) if x is not None]
+            if not diffs:
+                continue
+            if len(diffs) > 1:
+                values = np.array([x[0] for x in diffs])
+                mean, ci = float(values.mean()), list(mean_interval(values))
+                how = f"mean over {len(diffs)} seeds, interval across seeds"
+            else:
+                mean, ci, n = diffs[0]
+                how = f"paired over {n} episodes"
+            what = "readings recovery on" if against == base else "change to"
+            lines.append(f"  - {what} `{dom}` against `{against}`: {_pct(mean, ci, True)} ({how}).")
+    return ["## Summary", "", *lines, ""] if lines else []
+
+
+def paired_table(evals: list[tuple[Path, dict]]) -> list[str]:
+    """Markdown: each evaluated policy against its own training domain, one row each, the
+    paired success difference (other domain minus training domain) in each column."""
+    rows, columns = [], []
+    for path, data in evals:
+        trained = str((_run_config(Path(data["run"])) or {}).get("domain", "?"))
+        cells = {}
+        for dom in data["domains"]:
+            diff = None if dom == trained else _difference(data, dom, trained)
+            if diff is not None:
+                cells[dom] = _pct(diff[0], diff[1], True)
+                columns += [dom] if dom not in columns else []
+        if cells:
+            where = f"{path.parent.name}/{path.name}" if path.parent.name else path.name
+            rows.append((f"{_row_label(data)} ({where})", trained, cells))
+    if not rows:
+        return []
+    lines = [
+        "## Paired differences against the training domain",
+        "",
+        "Success in each domain minus success in the policy's training domain, on the same "
+        "episode seeds, with its 95% paired bootstrap interval.",
+        "",
+        "| policy | trained on | " + " | ".join(f"`{c}`" for c in columns) + " |",
+        "|---|---|" + "---:|" * len(columns),
+    ]
+    for label, trained, cells in rows:
+        lines.append(f"| {label} | `{trained}` | " + " | ".join(cells.get(c, "-") for c in columns) + " |")
+    return [*lines, ""]
+
+
 def _png(fig: Any) -> bytes:
     import matplotlib.pyplot as plt
 
@@ -281,15 +371,42 @@ def figures(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]]) -> di
         ax.set_ylabel("final distance (m)")
         ax.set_title("final distance to the target per evaluation domain")
         out["final_distance.png"] = _png(fig)
+        rows, columns, values, _ = _matrix(evals)
+        intervals = [_columns(data) for _, data in evals]
+        fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(columns) * max(1, len(rows)) ** 0.5), 3.5))
+        width = 0.8 / len(rows)
+        for i, row in enumerate(rows):
+            xs = np.arange(len(columns)) + (i - (len(rows) - 1) / 2) * width
+            heights = np.nan_to_num(values[i], nan=0.0)
+            cis = [intervals[i].get(c, (0.0, [0.0, 0.0]))[1] for c in columns]
+            bounds = np.array(cis, dtype=float).reshape(-1, 2)
+            err = np.stack([heights - bounds[:, 0], bounds[:, 1] - heights])
+            ax.bar(xs, heights, width, yerr=np.clip(err, 0, None), capsize=3, label=row)
+        ax.set_xticks(range(len(columns)), columns, rotation=20, ha="right", fontsize=8)
+        ax.set_ylabel("greedy success")
+        ax.set_ylim(0, 1.05)
+        ax.set_title("success per evaluation domain, with 95% intervals")
+        ax.legend(fontsize=7)
+        out["success.png"] = _png(fig)
     if runs:
         fig, ax = plt.subplots(figsize=(7, 3.5))
+        curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
         for run, config in runs:
             points = [(r["step"], r["eval/success_rate"]) for r in _metrics(run) if "eval/success_rate" in r]
             if points:
-                x, y = zip(*points, strict=True)
-                ax.plot(
-                    x, y, marker="o", label=f"{config.get('agent')} on {config.get('domain')} ({run.name})"
-                )
+                label = f"{config.get('agent')} on {config.get('domain')} ({config.get('task')})"
+                x, y = (np.array(v, dtype=float) for v in zip(*points, strict=True))
+                curves.setdefault(label, []).append((x, y))
+        for label, seeds in curves.items():
+            if len(seeds) == 1:
+                ax.plot(*seeds[0], marker="o", label=f"{label}, 1 seed")
+                continue
+            steps = np.unique(np.concatenate([x for x, _ in seeds]))
+            ys = np.array([np.interp(steps, x, y, right=np.nan) for x, y in seeds])
+            (line,) = ax.plot(steps, np.nanmean(ys, axis=0), label=f"{label}, mean of {len(seeds)} seeds")
+            ax.fill_between(
+                steps, np.nanmin(ys, axis=0), np.nanmax(ys, axis=0), alpha=0.25, color=line.get_color()
+            )
         ax.set_xlabel("env steps")
         ax.set_ylabel("greedy success (held-out seeds)")
         ax.set_ylim(-0.02, 1.02)
@@ -340,6 +457,7 @@ def markdown(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]], figs
     """report.md."""
     lines = ["# reach report", ""]
     if evals:
+        lines += findings(evals)
         lines += _seed_table(evals)
         rows, columns, _, cells = _matrix(evals)
         lines += [
@@ -354,17 +472,20 @@ def markdown(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]], figs
             f"| {r} | " + " | ".join(c or "-" for c in row) + " |" for r, row in zip(rows, cells, strict=True)
         ]
         lines += ["", "![transfer matrix](transfer_matrix.png)", ""]
+        lines += paired_table(evals)
         lines += perception_table(evals)
-        for path, ev in evals:
-            for pair, diff in ev.get("paired", {}).items():
-                lo, hi = diff["success_rate"]["ci95"]
-                lines.append(
-                    f"- {_row_label(ev)}, `{pair}`: success difference {diff['success_rate']['mean']:+.1%} "
-                    f"[{lo:+.1%}, {hi:+.1%}] ({path.parent.name}/{path.name})"
-                )
-        lines.append("")
     if "learning_curves.png" in figs:
-        lines += ["## Learning curves", "", "![learning curves](learning_curves.png)", ""]
+        lines += [
+            "## Learning curves",
+            "",
+            "Greedy success on held-out seeds during training; with several seeds, their mean "
+            "and a band from the lowest to the highest.",
+            "",
+            "![learning curves](learning_curves.png)",
+            "",
+        ]
+    if "success.png" in figs:
+        lines += ["## Success per domain", "", "![success per domain](success.png)", ""]
     if "final_distance.png" in figs:
         lines += ["## Final distance per domain", "", "![final distance](final_distance.png)", ""]
     if "frames.png" in figs:
@@ -394,8 +515,19 @@ def _inline(text: str) -> str:
 def to_html(md: str, figs: dict[str, bytes]) -> str:
     """A self-contained HTML page of the markdown (images embedded as data URIs)."""
     body = []
-    in_table = False
+    in_table = in_list = False
     for line in md.splitlines():
+        item = line.lstrip(" ")
+        if item.startswith("- "):
+            if not in_list:
+                body.append("<ul>")
+                in_list = True
+            sub = ' class="sub"' if line.startswith(" ") else ""
+            body.append(f"<li{sub}>{_inline(item[2:])}</li>")
+            continue
+        if in_list:
+            body.append("</ul>")
+            in_list = False
         if line.startswith("|"):
             cells = [c.strip() for c in line.strip("|").split("|")]
             if set("".join(cells)) <= set("-:"):
@@ -419,19 +551,26 @@ def to_html(md: str, figs: dict[str, bytes]) -> str:
             body.append(f"<h2>{html.escape(line[3:])}</h2>")
         elif line.startswith("# "):
             body.append(f"<h1>{html.escape(line[2:])}</h1>")
-        elif line.startswith("- "):
-            body.append(f"<p>{_inline(line[2:])}</p>")
         elif line:
             body.append(f"<p>{_inline(line)}</p>")
     if in_table:
         body.append("</table>")
+    if in_list:
+        body.append("</ul>")
     style = (
         "body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
         "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}img{max-width:100%}"
+        "li.sub{margin-left:1.5em;list-style:circle}"
+    )
+    # Marks the page once loaded with how many figures decoded (read by the browser test).
+    script = (
+        "<script>addEventListener('load',function(){document.body.dataset.figures="
+        "Array.prototype.filter.call(document.images,function(i){return i.complete&&i.naturalWidth>0})"
+        ".length})</script>"
     )
     return (
         f"<!doctype html><html><head><meta charset='utf-8'><title>reach report</title><style>{style}</style>"
-        f"</head><body>{''.join(body)}</body></html>"
+        f"</head><body>{''.join(body)}{script}</body></html>"
     )
 
 

@@ -18,7 +18,10 @@ def test_report_has_every_section_and_figure(run_dir: Path, tmp_path: Path) -> N
     out = write_report(ReportConfig(inputs=(ev,), out=tmp_path / "report"))
     md = (out / "report.md").read_text()
     for section in (
+        "## Summary",
         "## Transfer matrix",
+        "## Paired differences against the training domain",
+        "## Success per domain",
         "## Learning curves",
         "## Final distance per domain",
         "## Example frames per evaluation domain",
@@ -26,13 +29,21 @@ def test_report_has_every_section_and_figure(run_dir: Path, tmp_path: Path) -> N
     ):
         assert section in md
     assert "| dqn on sim (seed 0, step 120) |" in md  # the step of the checkpoint evaluated
-    # in code spans: a~b - c~d would strike through
-    assert "dqn on sim (seed 0, step 120), `sim - synthetic`: success difference" in md
-    for fig in ("transfer_matrix.png", "learning_curves.png", "final_distance.png", "frames.png"):
+    assert md.index("## Summary") < md.index("## Transfer matrix")  # read top down
+    data = json.loads(ev.read_text())
+    own = data["domains"]["sim"]
+    diff = data["paired"]["sim - synthetic"]["success_rate"]  # synthetic minus sim is its negative
+    assert f"dqn trained on `sim` (reach-3dof, 1 seed): in-domain success {own['success_rate']:.0%}" in md
+    assert f"change to `synthetic` against `sim`: {-diff['mean']:+.1%} [{-diff['ci95'][1]:+.1%}," in md
+    row = next(line for line in md.splitlines() if line.startswith("| dqn on sim (seed 0, step 120) ("))
+    assert f"| `sim` | {-diff['mean']:+.1%} [" in row  # one compact row per policy, not per pair
+    figs = ("transfer_matrix.png", "learning_curves.png", "final_distance.png", "success.png", "frames.png")
+    for fig in figs:
         assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == 4 and "<table>" in page
-    assert "<code>sim - synthetic</code>: success difference" in page
+    assert page.count("data:image/png;base64,") == 5 and "<table>" in page
+    # in code spans: a~b - c~d would strike through
+    assert "change to <code>synthetic</code> against <code>sim</code>" in page
     assert 'src="transfer_matrix.png' not in page  # self-contained
 
 
@@ -85,7 +96,8 @@ def test_report_of_a_sweep_folder_aggregates_seeds(run_dir: Path, tmp_path: Path
     row = next(line for line in md.splitlines() if line.startswith("| dqn | reach-3dof | sim |"))
     assert "38% [" in row and "IQM 25% (n=4)" in row  # sim: mean 0.375, IQM 0.25
     assert "50% [50%, 50%] IQM 50% (n=4)" in row
-    assert md.count("| dqn on sim (seed ") == 4, "per-seed detail follows"
+    assert md.count("| dqn on sim (seed ") == 2 * 4, "per-seed rows follow (matrix, paired table)"
+    assert "dqn trained on `sim` (reach-3dof, 4 seeds): in-domain success 38% [" in md
     with pytest.raises(ValueError, match="no finished trial"):
         empty = tmp_path / "empty"
         empty.mkdir()
