@@ -147,6 +147,7 @@ def run_in_workers(
     started = context.Queue()
     running: dict[int, tuple[int, float]] = {}
     procs: dict[int, Any] = {}
+    workers = min(workers, len(units))  # no more processes than units
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(started,))
     force = True
     try:

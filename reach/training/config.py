@@ -45,6 +45,11 @@ AGENT_CONFIGS: dict[str, type[DQNConfig] | type[DDPGConfig] | type[TransferConfi
 """The agents by name, with their hyperparameter classes (``TrainConfig.dqn`` / ``.ddpg`` /
 ``.transfer``)."""
 RL_AGENTS = ("dqn", "ddpg")
+MAX_IMAGE_SIZE = 512
+"""The largest observation side accepted (the renderer's offscreen buffer and the replay
+grow with its square)."""
+MAX_ENVS = 256
+"""The most parallel envs accepted."""
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes during training use seeds from here on: held out from training resets."""
 
@@ -151,6 +156,10 @@ class TrainConfig:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
         if not self.time_limit >= 0:
             raise ValueError(f"time_limit: seconds, 0 or more, got {self.time_limit}")
+        if self.image_size > MAX_IMAGE_SIZE:
+            raise ValueError(f"image_size: at most {MAX_IMAGE_SIZE}, got {self.image_size}")
+        if self.num_envs > min(self.steps, MAX_ENVS):
+            raise ValueError(f"num_envs: at most --steps and {MAX_ENVS}, got {self.num_envs}")
         if self.frame_stack < 1:
             raise ValueError(f"frame_stack: must be at least 1, got {self.frame_stack}")
         if self.frame_stack > 1:
@@ -171,6 +180,7 @@ class TrainConfig:
             )
         pick_device(self.device)
         self.agent_config.validate()
+        self._check_replay_fits()
         if self.agent == "transfer":
             self._validate_transfer()
         elif self.agent_config.aux_weight > 0:
@@ -180,6 +190,22 @@ class TrainConfig:
             if self.agent == "dqn":
                 self.dqn.aux_dim(task_joints(self.task))
         make_env(self.task, **self.env_kwargs()).close()  # env arguments (e.g. reward) checked here
+
+    def _check_replay_fits(self) -> None:
+        """Refuse a replay memory of images larger than this machine's memory before it is
+        allocated (its frames are ``image_size`` squared, 3 bytes a pixel, one per slot)."""
+        if self.agent not in RL_AGENTS or self.obs_mode != "pixels":
+            return
+        import psutil
+
+        need = self.agent_config.buffer_size * self.image_size**2 * 3
+        have = psutil.virtual_memory().total
+        if need > have:
+            raise ValueError(
+                f"{self.agent}.buffer_size: {self.agent_config.buffer_size} frames of "
+                f"{self.image_size}x{self.image_size} take {need / 2**30:.1f} GiB, more than this "
+                f"machine's {have / 2**30:.1f} GiB"
+            )
 
     def _validate_transfer(self) -> None:
         if not isinstance(get_task(self.task).config, ArmTaskConfig):

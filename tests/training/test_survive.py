@@ -445,3 +445,54 @@ def test_kill_9_at_20_random_moments_loses_and_repeats_nothing(tmp_path: Path) -
     for name, weights in theirs["agent_state"]["q"].items():
         torch.testing.assert_close(mine["agent_state"]["q"][name], weights, rtol=0, atol=0)
     assert not list(run.root.rglob(".*.tmp"))
+
+
+BAD_TRAIN = [
+    (["--image-size", "100000"], "image_size: at most"),
+    (["--dqn.buffer-size", "1000000000"], "more than this machine's"),
+    (["--num-envs", "1000", "--steps", "10"], "num_envs: at most --steps"),
+    (["--steps", "0"], "steps: must be at least 1"),
+    (["--time-limit", "-5"], "time_limit:"),
+    (["--dqn.gamma", "1.5"], "dqn.gamma: in [0, 1]"),
+    (["--domain", "no-such-room.yaml"], "no-such-room.yaml"),
+    (["--task", "nope"], "unknown task 'nope'"),
+    (["--connect", "rerun+http://127.0.0.1:9/proxy"], "no rerun viewer listens at"),
+]
+
+
+@pytest.mark.parametrize(("flags", "words"), BAD_TRAIN)
+def test_bad_training_input_is_refused_in_one_line_creating_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture, flags: list[str], words: str
+) -> None:
+    out = tmp_path / "run"
+    capsys.readouterr()
+    assert main(["train", "--out", str(out), *flags]) == 2
+    err = capsys.readouterr().err.strip()
+    assert words in err and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert not out.exists()
+
+
+BAD_READS = [
+    (["eval", "--episodes", "0"], "episodes and workers must be at least 1"),
+    (["eval", "--workers", "0"], "episodes and workers must be at least 1"),
+    (["eval", "--worker-timeout", "0"], "worker_timeout: must be a positive"),
+    (["eval", "--domains", "nowhere"], "unknown domain 'nowhere'"),
+    (["eval", "--domains", "sim,sim"], "each domain once"),
+    (["record", "--episodes", "0"], "episodes must be at least 1"),
+    (["record", "--domain", "nowhere"], "unknown domain 'nowhere'"),
+    (["record", "--connect", "http://x"], "expected a port or"),
+]
+
+
+@pytest.mark.parametrize(("argv", "words"), BAD_READS)
+def test_bad_evaluation_input_is_refused_in_one_line_changing_nothing(
+    finished_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture, argv: list[str], words: str
+) -> None:
+    before = _snapshot(finished_run)
+    out = tmp_path / ("out.json" if argv[0] == "eval" else "out.rrd")
+    capsys.readouterr()
+    assert main([argv[0], str(finished_run), "--out", str(out), *argv[1:]]) == 2
+    err = capsys.readouterr().err.strip()
+    assert words in err and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert not out.exists() and _snapshot(finished_run) == before
+    assert not list(tmp_path.iterdir())
