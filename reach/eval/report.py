@@ -183,6 +183,19 @@ def _row_label(data: dict[str, Any]) -> str:
     return f"{agent} on {config.get('domain', '?')} (seed {config.get('seed', '?')}{step})"
 
 
+def _table_section(title: str, note: str, heads: list[str], columns: list[str]) -> list[str]:
+    """A section's heading, its one-paragraph note and a table's header: ``heads`` left
+    aligned, one right-aligned column per evaluation domain."""
+    return [
+        f"## {title}",
+        "",
+        note,
+        "",
+        "| " + " | ".join(heads) + " | " + " | ".join(f"`{c}`" for c in columns) + " |",
+        "|" + "---|" * len(heads) + "---:|" * len(columns),
+    ]
+
+
 def perception_table(evals: list[tuple[Path, dict]]) -> list[str]:
     """Markdown: each policy's perception error per evaluation domain (fingertip and target,
     centimetres and pixels of the observation), for the evals that measured one."""
@@ -192,15 +205,13 @@ def perception_table(evals: list[tuple[Path, dict]]) -> list[str]:
     columns: list[str] = []
     for _, data in measured:
         columns += [d for d, e in data["domains"].items() if "perception" in e and d not in columns]
-    lines = [
-        "## Perception error",
-        "",
+    lines = _table_section(
+        "Perception error",
         "Mean error of the state estimate along the evaluation episodes: fingertip / target, in "
         "centimetres and in pixels of the observation.",
-        "",
-        "| policy | " + " | ".join(f"`{c}`" for c in columns) + " |",
-        "|---|" + "---:|" * len(columns),
-    ]
+        ["policy"],
+        columns,
+    )
     for _, data in measured:
         cells = []
         for col in columns:
@@ -291,15 +302,13 @@ def paired_table(evals: list[tuple[Path, dict]]) -> list[str]:
             rows.append((f"{_row_label(data)} ({where})", trained, cells))
     if not rows:
         return []
-    lines = [
-        "## Paired differences against the training domain",
-        "",
+    lines = _table_section(
+        "Paired differences against the training domain",
         "Success in each domain minus success in the policy's training domain, on the same "
         "episode seeds, with its 95% paired bootstrap interval.",
-        "",
-        "| policy | trained on | " + " | ".join(f"`{c}`" for c in columns) + " |",
-        "|---|---|" + "---:|" * len(columns),
-    ]
+        ["policy", "trained on"],
+        columns,
+    )
     for label, trained, cells in rows:
         lines.append(f"| {label} | `{trained}` | " + " | ".join(cells.get(c, "-") for c in columns) + " |")
     return [*lines, ""]
