@@ -79,7 +79,8 @@ from reach.training.rundir import RunDir
 
 DEFAULT_RETRIES = 2
 """Retries of a crashed trial (Ray's ``max_retries``) unless the sweep file says otherwise."""
-_RESERVED = {"out", "task", "agent", "domain", "steps", "seed", "resume", "progress", "exact_resume"}
+_RESERVED = {"out", "task", "agent", "domain", "steps", "seed", "resume", "exact_resume"}
+_RESERVED |= {"progress", "quiet", "connect"}  # the sweep's own output decides these
 _STATES = ("pending", "running", "done", "failed")
 
 
@@ -347,7 +348,9 @@ def train_config(spec: SweepSpec, trial: Trial, run: Path, resume: bool = False)
 
 
 def _comparable(config: dict[str, Any]) -> dict[str, Any]:
-    skip = ("out", "resume", "progress", "pretrain_workers", "schema_version")
+    """A trial's settings less those that do not change what it trains (and may be absent
+    from runs written before they existed)."""
+    skip = ("out", "resume", "progress", "quiet", "connect", "pretrain_workers", "schema_version")
     return {k: v for k, v in config.items() if k not in skip}
 
 
