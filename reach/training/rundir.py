@@ -377,22 +377,16 @@ class RunDir:
 
 def write_recording(run: RunDir) -> None:
     """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline, each
-    metric sent as one column (this runs at every checkpoint over the whole file)."""
-    import rerun as rr
+    metric sent as one column (this runs at every checkpoint over the whole file, in a child
+    process: see :mod:`reach.recording`)."""
+    from reach.recording import write_series_in_child
 
-    from reach.recording import recording
-
-    series: dict[str, tuple[list[int], list[float]]] = {}
+    series: dict[str, list[list[float]]] = {}
     for record in run.read_metrics():
         for key, value in record.items():
             if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
-                steps, values = series.setdefault(key, ([], []))
+                steps, values = series.setdefault(key, [[], []])
                 steps.append(int(record["step"]))
                 values.append(float(value))
-    with recording(run.recording, "reach-train") as rec:
-        for key, (steps, values) in series.items():
-            index = rr.TimeColumn("step", sequence=steps)
-            rec.send_columns(key, indexes=[index], columns=rr.Scalars.columns(scalars=values))
-        for png in sorted(run.samples.glob("step_*.png")):
-            rec.set_time("step", sequence=int(png.stem.split("_")[1]))
-            rec.log("samples/observation", rr.EncodedImage(contents=png.read_bytes(), media_type="image/png"))
+    frames = sorted(run.samples.glob("step_*.png"), key=lambda p: int(p.stem.split("_")[1]))
+    write_series_in_child(run.recording, "reach-train", series, [str(p) for p in frames])
