@@ -1,17 +1,15 @@
 """rerun recordings written atomically: logged to a temp file, renamed when complete.
 
-This module imports nothing from ``reach``, so that :func:`write_series_in_child` can run
-it as a script (``python -P recording.py``): a rerun ``RecordingStream`` keeps about a
-megabyte for the life of the process that made it, so a run that rebuilds its train.rrd at
-every checkpoint does so in a short-lived child, and its own memory stays flat.
+A rerun ``RecordingStream`` keeps its threads and about a megabyte for the life of the
+process that made it, even once dropped; so the recording a training run rebuilds at every
+checkpoint (:func:`write_series`) goes through one stream per process, pointed at a new
+file each time, and a long run's memory stays flat.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import socket
-import subprocess
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -102,36 +100,34 @@ def recording(
         tmp.unlink(missing_ok=True)
 
 
+_REBUILDERS: dict[str, rr.RecordingStream] = {}
+"""The stream :func:`write_series` reuses, by application id."""
+
+
 def write_series(
     path: str | os.PathLike[str], application_id: str, series: dict[str, list[list[float]]], frames: list[str]
 ) -> None:
-    """A recording of scalars on a ``step`` timeline, one column each (``series``: name ->
-    ``[steps, values]``), and PNG frames named ``step_N.png`` (``frames``: their paths)."""
-    with recording(path, application_id) as rec:
+    """Write a recording atomically: scalars on a ``step`` timeline, one column each
+    (``series``: name -> ``[steps, values]``), and PNG frames named ``step_N.png``
+    (``frames``: their paths)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    if application_id not in _REBUILDERS:
+        batching = rr.ChunkBatcherConfig(flush_tick=3600.0, flush_num_bytes=2 * 2**20)
+        _REBUILDERS[application_id] = rr.RecordingStream(application_id, batcher_config=batching)
+    rec = _REBUILDERS[application_id]
+    rec.save(str(tmp))  # only what is logged from here on goes to this file
+    try:
         for key, (steps, values) in series.items():
             index = rr.TimeColumn("step", sequence=[int(s) for s in steps])
             rec.send_columns(key, indexes=[index], columns=rr.Scalars.columns(scalars=values))
         for png in frames:
             rec.set_time("step", sequence=int(Path(png).stem.split("_")[1]))
-            rec.log(
-                "samples/observation",
-                rr.EncodedImage(contents=Path(png).read_bytes(), media_type="image/png"),
-            )
-
-
-def write_series_in_child(
-    path: str | os.PathLike[str], application_id: str, series: dict[str, list[list[float]]], frames: list[str]
-) -> None:
-    """:func:`write_series` in a child process (see the module), the data sent as JSON."""
-    data = json.dumps({"path": str(path), "app": application_id, "series": series, "frames": frames})
-    done = subprocess.run(
-        [sys.executable, "-P", __file__], input=data, capture_output=True, text=True, check=False
-    )
-    if done.returncode != 0:
-        tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
-        raise RuntimeError(f"writing {path} failed: {tail}")
-
-
-if __name__ == "__main__":
-    job = json.loads(sys.stdin.read())
-    write_series(job["path"], job["app"], job["series"], job["frames"])
+            image = rr.EncodedImage(contents=Path(png).read_bytes(), media_type="image/png")
+            rec.log("samples/observation", image)
+        rec.flush()
+        rec.save(os.devnull)  # closes the file
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -377,9 +377,9 @@ class RunDir:
 
 def write_recording(run: RunDir) -> None:
     """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline, each
-    metric sent as one column (this runs at every checkpoint over the whole file, in a child
-    process: see :mod:`reach.recording`)."""
-    from reach.recording import write_series_in_child
+    metric sent as one column (this runs at every checkpoint over the whole file, through
+    one stream per process: see :mod:`reach.recording`)."""
+    from reach.recording import write_series
 
     series: dict[str, list[list[float]]] = {}
     for record in run.read_metrics():
@@ -389,4 +389,4 @@ def write_recording(run: RunDir) -> None:
                 steps.append(int(record["step"]))
                 values.append(float(value))
     frames = sorted(run.samples.glob("step_*.png"), key=lambda p: int(p.stem.split("_")[1]))
-    write_series_in_child(run.recording, "reach-train", series, [str(p) for p in frames])
+    write_series(run.recording, "reach-train", series, [str(p) for p in frames])
