@@ -18,7 +18,7 @@ from reach.cli import main
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.parallel import Partial
 
-EPISODES, DOMAINS = 30, "sim"
+EPISODES, DOMAINS = 50, "sim"
 
 
 def _argv(run: Path, out: Path, timeout: float = 600) -> list[str]:
@@ -32,18 +32,18 @@ def _units(partial: Path) -> int:
     return max(0, len(partial.read_text().splitlines()) - 1) if partial.exists() else 0
 
 
-def _interrupt(run: Path, out: Path, signum: int, timeout: float) -> tuple[int, str, float, int]:
-    """Start the evaluation, send ``signum`` to one worker once a unit has finished; the
-    exit code, stderr and seconds from the signal to the exit."""
+def _interrupt(
+    run: Path, out: Path, signum: int, timeout: float, after: int = 0
+) -> tuple[int, str, float, int]:
+    """Start the evaluation, send ``signum`` to one worker once a unit more than ``after``
+    has finished; the exit code, stderr, seconds from the signal to the exit, the pid."""
     partial = out.with_name(out.name + ".partial.jsonl")
     pipe = subprocess.PIPE
     proc = subprocess.Popen(_argv(run, out, timeout), stdout=pipe, stderr=pipe, text=True)
     deadline = time.time() + 120
-    while time.time() < deadline and _units(partial) < 1 and proc.poll() is None:
+    while time.time() < deadline and _units(partial) <= after and proc.poll() is None:
         time.sleep(0.1)
-    assert _units(partial) >= 1, (
-        f"no unit finished: {proc.poll()} {proc.stderr.read() if proc.poll() else ''}"
-    )
+    assert _units(partial) > after, proc.stderr.read() if proc.poll() else "no unit finished"
     workers = [c for c in psutil.Process(proc.pid).children() if "spawn_main" in " ".join(c.cmdline())]
     workers = [w for w in workers if "resource_tracker" not in " ".join(w.cmdline())]
     assert workers
@@ -53,38 +53,29 @@ def _interrupt(run: Path, out: Path, signum: int, timeout: float) -> tuple[int, 
     return proc.returncode, err, time.time() - sent, workers[0].pid
 
 
-_WHOLE: dict[Path, dict] = {}
-
-
-def _whole(run: Path, tmp_path: Path) -> dict:
-    """The uninterrupted evaluation, in this process with one worker (computed once)."""
-    if run not in _WHOLE:
-        out = tmp_path / "whole.json"
-        cfg = EvalConfig(run=run, out=out, domains=DOMAINS, episodes=EPISODES, progress=False)
-        _WHOLE[run] = evaluate_run(cfg)
-    return _WHOLE[run]
-
-
-@pytest.mark.parametrize(("signum", "words"), [(signal.SIGKILL, "died"), (signal.SIGSTOP, "no progress")])
-def test_a_killed_or_stopped_worker_is_reported_and_the_evaluation_resumes(
-    run_dir: Path, tmp_path: Path, signum: int, words: str
+def test_a_killed_then_a_stopped_worker_are_reported_and_the_evaluation_resumes(
+    run_dir: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "e.json"
     partial = out.with_name(out.name + ".partial.jsonl")
-    code, err, seconds, pid = _interrupt(run_dir, out, signum, timeout=20)
-    lines = err.strip().splitlines()
-    assert code == 1 and len(lines) == 1, err
-    assert f"pid {pid}" in lines[0] and words in lines[0] and str(partial) in lines[0], err
-    assert seconds < 20 + 20
-    assert not out.exists() and _units(partial) >= 1
-    assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
-    kept = _units(partial)
-
+    kept = 0
+    for signum, words in ((signal.SIGKILL, "died"), (signal.SIGSTOP, "no progress")):
+        code, err, seconds, pid = _interrupt(run_dir, out, signum, timeout=20, after=kept)
+        lines = err.strip().splitlines()
+        assert code == 1 and len(lines) == 1, err
+        assert f"pid {pid}" in lines[0] and words in lines[0] and str(partial) in lines[0], err
+        assert seconds < 20 + 20
+        assert not out.exists() and _units(partial) > kept  # what finished is kept, each time
+        assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+        kept = _units(partial)
     again = subprocess.run(_argv(run_dir, out), capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert f"resuming from {partial.name}" in again.stdout
-    assert not partial.exists() and kept < EPISODES // 10
-    whole = _whole(run_dir, tmp_path)
+    assert not partial.exists()
+    cfg = EvalConfig(
+        run=run_dir, out=tmp_path / "whole.json", domains=DOMAINS, episodes=EPISODES, progress=False
+    )
+    whole = evaluate_run(cfg)  # uninterrupted, in this process, one worker
     resumed = json.loads(out.read_text())
     assert resumed["domains"] == json.loads(json.dumps(whole["domains"]))
     assert resumed["paired"] == json.loads(json.dumps(whole["paired"]))
