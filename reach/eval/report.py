@@ -236,7 +236,8 @@ def _difference(data: dict[str, Any], a: str, b: str) -> tuple[float, list[float
     if f"{b} - {a}" in paired:
         d = paired[f"{b} - {a}"]["success_rate"]
         lo, hi = d["ci95"]
-        return -d["mean"], [-hi, -lo], int(paired[f"{b} - {a}"].get("n", data["episodes"]))
+        # + 0.0: a difference of zero turned round reads 0.0, not -0.0
+        return -d["mean"] + 0.0, [-hi + 0.0, -lo + 0.0], int(paired[f"{b} - {a}"].get("n", data["episodes"]))
     return None
 
 

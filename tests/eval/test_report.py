@@ -34,9 +34,10 @@ def test_report_has_every_section_and_figure(run_dir: Path, tmp_path: Path) -> N
     own = data["domains"]["sim"]
     diff = data["paired"]["sim - synthetic"]["success_rate"]  # synthetic minus sim is its negative
     assert f"dqn trained on `sim` (reach-3dof, 1 seed): in-domain success {own['success_rate']:.0%}" in md
-    assert f"change to `synthetic` against `sim`: {-diff['mean']:+.1%} [{-diff['ci95'][1]:+.1%}," in md
+    mean, upper = -diff["mean"] + 0.0, -diff["ci95"][1] + 0.0  # turned round; never -0.0
+    assert f"change to `synthetic` against `sim`: {mean:+.1%} [{upper:+.1%}," in md
     row = next(line for line in md.splitlines() if line.startswith("| dqn on sim (seed 0, step 120) ("))
-    assert f"| `sim` | {-diff['mean']:+.1%} [" in row  # one compact row per policy, not per pair
+    assert f"| `sim` | {mean:+.1%} [" in row  # one compact row per policy, not per pair
     figs = ("transfer_matrix.png", "learning_curves.png", "final_distance.png", "success.png", "frames.png")
     for fig in figs:
         assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
