@@ -20,10 +20,12 @@ from urllib.parse import urlparse
 import rerun as rr
 
 
-def viewer_url(connect: str) -> str:
-    """A rerun gRPC URL from ``--connect``'s value (a URL, or a port on this machine),
-    refused in one line unless something listens there: a viewer (``rerun``), or a relay
-    (``rerun --serve-relay``), or ``rerun --save FILE``."""
+def viewer_url(connect: str | None) -> str | None:
+    """A rerun gRPC URL from ``--connect``'s value (a URL, or a port on this machine; ``None``
+    when not given), refused in one line unless something listens there: a viewer
+    (``rerun``), or a relay (``rerun --serve-relay``), or ``rerun --save FILE``."""
+    if connect is None:
+        return None
     url = f"rerun+http://127.0.0.1:{connect}/proxy" if connect.isdigit() else connect
     parsed = urlparse(url)
     if parsed.scheme not in ("rerun", "rerun+http", "rerun+https") or not parsed.hostname:

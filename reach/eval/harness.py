@@ -214,16 +214,13 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
                 finished(i, run_chunk(*args[i]))
         else:
             run_in_workers({i: args[i] for i in todo}, cfg.workers, cfg.worker_timeout, finished)
-    except KeyboardInterrupt:
-        abandon(bar)
-        raise RunStoppedError(
-            signal.SIGINT, f"eval: interrupted; {partial.kept()} run the same command to resume"
-        ) from None
-    except WorkerError as exc:
-        abandon(bar)
-        raise WorkerError(f"{exc}; {partial.kept()} run the same command to resume") from None
-    except BaseException:
-        abandon(bar)
+    except BaseException as exc:
+        abandon(bar)  # the one-line error follows, not a last progress line
+        if isinstance(exc, KeyboardInterrupt):
+            message = f"eval: interrupted; {partial.kept()} run the same command to resume"
+            raise RunStoppedError(signal.SIGINT, message) from None
+        if isinstance(exc, WorkerError):
+            raise WorkerError(f"{exc}; {partial.kept()} run the same command to resume") from None
         raise
     bar.close()
     results = [done[i] for i in range(len(units))]  # in unit order: independent of scheduling

@@ -91,7 +91,7 @@ START_UP_S = 120.0
 render context) before one must have announced a unit."""
 
 _STARTED: Any = None
-"""The queue a worker announces each unit on: ``(unit, pid, time)``."""
+"""The queue a worker announces each unit on: ``(unit, pid)`` (the parent times it)."""
 
 
 def _init_worker(started: Any) -> None:
@@ -101,7 +101,7 @@ def _init_worker(started: Any) -> None:
 
 
 def _run_unit(fn: Callable[..., Records], index: int, args: tuple[Any, ...]) -> Records:
-    _STARTED.put((index, os.getpid(), time.monotonic()))
+    _STARTED.put((index, os.getpid()))
     return fn(*args)
 
 
@@ -158,7 +158,7 @@ def run_in_workers(
             procs.update(getattr(pool, "_processes", None) or {})
             while True:
                 try:
-                    index, pid, _ = started.get_nowait()
+                    index, pid = started.get_nowait()
                 except queue.Empty:
                     break
                 running[index] = (pid, time.monotonic())

@@ -114,7 +114,7 @@ def record_run(cfg: RecordConfig) -> Path:
     if cfg.out.suffix != ".rrd":
         raise ValueError(f"out: expected a .rrd path, got {cfg.out}")
     check_domain(cfg.domain)
-    url = viewer_url(cfg.connect) if cfg.connect else None
+    url = viewer_url(cfg.connect)
     checkpoint = cfg.checkpoint or RunDir(cfg.run).latest
     config, _ = load_run(cfg.run, checkpoint)
     seeds = list(cfg.episode_seeds) or episode_seeds(cfg.seed, cfg.episodes)

@@ -265,7 +265,7 @@ class Distillation:
 def train_transfer(cfg: TrainConfig) -> dict[str, Any]:
     """``reach train --agent transfer``: validate, open the run directory, run the stages."""
     cfg.validate()
-    url = viewer_url(cfg.connect) if cfg.connect else None
+    url = viewer_url(cfg.connect)
     run, state = prepare_run(cfg)
     try:
         with run.discard_on_failed_start(cfg.resume):

@@ -355,7 +355,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         return train_transfer(cfg)
     until = Until(cfg.steps, cfg.time_limit, time.perf_counter())
     cfg.validate()
-    url = viewer_url(cfg.connect) if cfg.connect else None
+    url = viewer_url(cfg.connect)
     run, state = prepare_run(cfg)
     try:
         with run.discard_on_failed_start(cfg.resume):

@@ -158,16 +158,12 @@ class RunDir:
         _HELD[key] = fd
         self.remove_stale_temp_files()
 
-    def remove_stale_temp_files(self) -> int:
+    def remove_stale_temp_files(self) -> None:
         """Remove the temp files of atomic writes cut short by a kill (``.NAME.*.tmp``, up to
-        the replay memory's size with --exact-resume); safe only under the writer's lock.
-        Returns how many were removed."""
-        removed = 0
+        the replay memory's size with --exact-resume); safe only under the writer's lock."""
         for folder in (self.root, self.checkpoints, self.samples):
             for path in folder.glob(".*.tmp") if folder.is_dir() else ():
                 path.unlink(missing_ok=True)
-                removed += 1
-        return removed
 
     @contextlib.contextmanager
     def discard_on_failed_start(self, resume: bool) -> Iterator[None]:
