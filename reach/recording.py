@@ -60,18 +60,49 @@ class LiveStream:
     def scalars(self, record: dict[str, Any]) -> None:
         """One metrics record: each number as a scalar on the ``step`` timeline."""
         self.rec.set_time("step", sequence=int(record["step"]))
-        for key, value in record.items():
-            if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
-                self.rec.log(key, rr.Scalars(float(value)))
+        for key, value in scalar_items(record):
+            self.rec.log(key, rr.Scalars(value))
 
     def frame(self, step: int, png: bytes) -> None:
         """An observation frame (PNG bytes)."""
-        self.rec.set_time("step", sequence=step)
-        self.rec.log("samples/observation", rr.EncodedImage(contents=png, media_type="image/png"))
+        _log_frame(self.rec, step, png)
 
     def close(self) -> None:
         _flush(self.rec, self.url)
         self.rec.disconnect()
+
+
+def _batching() -> rr.ChunkBatcherConfig:
+    # Chunks close by size, not by the clock: rerun's default closes one every 200 ms, so
+    # on a starved CPU a recording came out of many small chunks, 4x its usual size.
+    return rr.ChunkBatcherConfig(flush_tick=3600.0, flush_num_bytes=2 * 2**20)
+
+
+@contextmanager
+def _atomic_rrd(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """A temp path beside ``path`` (an .rrd file) to write, renamed over it on success."""
+    path = Path(path)
+    if path.suffix != ".rrd":
+        raise ValueError(f"recording path must end in .rrd, got {path}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def scalar_items(record: dict[str, Any]) -> Iterator[tuple[str, float]]:
+    """A metrics record's numbers other than its ``step`` (booleans left out)."""
+    for key, value in record.items():
+        if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield key, float(value)
+
+
+def _log_frame(rec: rr.RecordingStream, step: int, png: bytes) -> None:
+    rec.set_time("step", sequence=step)
+    rec.log("samples/observation", rr.EncodedImage(contents=png, media_type="image/png"))
 
 
 @contextmanager
@@ -80,26 +111,15 @@ def recording(
 ) -> Iterator[rr.RecordingStream]:
     """A ``RecordingStream`` saving to ``path``, and streaming to the viewer at the gRPC URL
     ``connect`` too when given; the file appears only once it is complete."""
-    path = Path(path)
-    if path.suffix != ".rrd":
-        raise ValueError(f"recording path must end in .rrd, got {path}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    # Chunks close by size, not by the clock: rerun's default closes one every 200 ms, so
-    # on a starved CPU a recording came out of many small chunks, 4x its usual size.
-    batching = rr.ChunkBatcherConfig(flush_tick=3600.0, flush_num_bytes=2 * 2**20)
-    rec = rr.RecordingStream(application_id, batcher_config=batching)
-    if connect is None:
-        rec.save(str(tmp))
-    else:
-        rec.set_sinks(rr.FileSink(str(tmp)), rr.GrpcSink(connect))
-    try:
+    with _atomic_rrd(path) as tmp:
+        rec = rr.RecordingStream(application_id, batcher_config=_batching())
+        if connect is None:
+            rec.save(str(tmp))
+        else:
+            rec.set_sinks(rr.FileSink(str(tmp)), rr.GrpcSink(connect))
         yield rec
         _flush(rec, connect)
         rec.disconnect()
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 _REBUILDERS: dict[str, rr.RecordingStream] = {}
@@ -112,24 +132,15 @@ def write_series(
     """Write a recording atomically: scalars on a ``step`` timeline, one column each
     (``series``: name -> ``[steps, values]``), and PNG frames named ``step_N.png``
     (``frames``: their paths)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     if application_id not in _REBUILDERS:
-        batching = rr.ChunkBatcherConfig(flush_tick=3600.0, flush_num_bytes=2 * 2**20)
-        _REBUILDERS[application_id] = rr.RecordingStream(application_id, batcher_config=batching)
+        _REBUILDERS[application_id] = rr.RecordingStream(application_id, batcher_config=_batching())
     rec = _REBUILDERS[application_id]
-    rec.save(str(tmp))  # only what is logged from here on goes to this file
-    try:
+    with _atomic_rrd(path) as tmp:
+        rec.save(str(tmp))  # only what is logged from here on goes to this file
         for key, (steps, values) in series.items():
             index = rr.TimeColumn("step", sequence=[int(s) for s in steps])
             rec.send_columns(key, indexes=[index], columns=rr.Scalars.columns(scalars=values))
         for png in frames:
-            rec.set_time("step", sequence=int(Path(png).stem.split("_")[1]))
-            image = rr.EncodedImage(contents=Path(png).read_bytes(), media_type="image/png")
-            rec.log("samples/observation", image)
+            _log_frame(rec, int(Path(png).stem.split("_")[1]), Path(png).read_bytes())
         rec.flush()
         rec.save(os.devnull)  # closes the file
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)

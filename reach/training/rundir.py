@@ -375,14 +375,13 @@ def write_recording(run: RunDir) -> None:
     """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline, each
     metric sent as one column (this runs at every checkpoint over the whole file, through
     one stream per process: see :mod:`reach.recording`)."""
-    from reach.recording import write_series
+    from reach.recording import scalar_items, write_series
 
     series: dict[str, list[list[float]]] = {}
     for record in run.read_metrics():
-        for key, value in record.items():
-            if key != "step" and isinstance(value, (int, float)) and not isinstance(value, bool):
-                steps, values = series.setdefault(key, [[], []])
-                steps.append(int(record["step"]))
-                values.append(float(value))
+        for key, value in scalar_items(record):
+            steps, values = series.setdefault(key, [[], []])
+            steps.append(int(record["step"]))
+            values.append(value)
     frames = sorted(run.samples.glob("step_*.png"), key=lambda p: int(p.stem.split("_")[1]))
     write_series(run.recording, "reach-train", series, [str(p) for p in frames])
