@@ -33,12 +33,11 @@ from reach.agents.transfer import network_arguments
 from reach.eval.rollout import rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import abandon, progress_bar
-from reach.recording import viewer_url
 from reach.sim import make_env
 from reach.training.checkpoint import load_into
 from reach.training.config import EVAL_SEED_BASE, TrainConfig, task_joints
 from reach.training.fit import FitConfig, FitStoppedError, fit
-from reach.training.resume import prepare_run
+from reach.training.resume import writing
 from reach.training.rundir import SCHEMA_VERSION, RunDir
 from reach.training.supervised import Frames, collect_frames, episode_seeds_for
 
@@ -265,12 +264,5 @@ class Distillation:
 def train_transfer(cfg: TrainConfig) -> dict[str, Any]:
     """``reach train --agent transfer``: validate, open the run directory, run the stages."""
     cfg.validate()
-    url = viewer_url(cfg.connect)
-    run, state = prepare_run(cfg)
-    try:
-        with run.discard_on_failed_start(cfg.resume):
-            distillation = Distillation(cfg, run, state)
-        run.stream(url)
+    with writing(cfg, Distillation) as distillation:
         return distillation.train()
-    finally:
-        run.release()

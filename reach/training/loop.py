@@ -26,13 +26,12 @@ from reach.agents.runtime import set_threads
 from reach.eval.rollout import greedy, rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import progress_bar
-from reach.recording import viewer_url
 from reach.sim import make_env
 from reach.sim.vector import make_vector_env, set_env_states
 from reach.training.checkpoint import load_into
 from reach.training.config import EVAL_SEED_BASE, TrainConfig
 from reach.training.pretrain import pretrain
-from reach.training.resume import exact_state, load_exact, prepare_run
+from reach.training.resume import exact_state, load_exact, writing
 from reach.training.rundir import SCHEMA_VERSION, RunDir
 
 
@@ -355,12 +354,5 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         return train_transfer(cfg)
     until = Until(cfg.steps, cfg.time_limit, time.perf_counter())
     cfg.validate()
-    url = viewer_url(cfg.connect)
-    run, state = prepare_run(cfg)
-    try:
-        with run.discard_on_failed_start(cfg.resume):
-            workspace = Workspace(cfg, run, state)
-        run.stream(url)
+    with writing(cfg, Workspace) as workspace:
         return workspace.train(until)
-    finally:
-        run.release()

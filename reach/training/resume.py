@@ -12,19 +12,24 @@ and a resumed run is step for step the run that was not interrupted.
 
 from __future__ import annotations
 
+import contextlib
 import json
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import gymnasium as gym
 import numpy as np
 import torch
 
 from reach.agents.replay import ReplayBuffer
+from reach.recording import viewer_url
 from reach.sim.vector import get_env_states
 from reach.training.checkpoint import CheckpointError, check_compatible
 from reach.training.config import AGENT_KEYS, TrainConfig
 from reach.training.rundir import RunDir
+
+T = TypeVar("T")
 
 
 def check_agent_hyperparameters(saved: dict[str, Any], current: dict[str, Any], path: Path) -> None:
@@ -65,6 +70,24 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
     check_compatible(saved, current, AGENT_KEYS, source)
     check_agent_hyperparameters(saved, current, source)
     return state
+
+
+@contextlib.contextmanager
+def writing(
+    cfg: TrainConfig, build: Callable[[TrainConfig, RunDir, dict[str, Any] | None], T]
+) -> Iterator[T]:
+    """The run of ``cfg`` opened to write (:func:`prepare_run`), ``build(cfg, run, state)``
+    made under it (a start that fails leaves nothing: :meth:`RunDir.discard_on_failed_start`),
+    streaming to ``--connect``'s viewer when asked; the lock and stream end with the block."""
+    url = viewer_url(cfg.connect)
+    run, state = prepare_run(cfg)
+    try:
+        with run.discard_on_failed_start(cfg.resume):
+            built = build(cfg, run, state)
+        run.stream(url)
+        yield built
+    finally:
+        run.release()
 
 
 def prepare_run(cfg: TrainConfig) -> tuple[RunDir, dict[str, Any] | None]:
