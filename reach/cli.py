@@ -28,6 +28,7 @@ from reach.eval.study import StudyConfig
 from reach.lifetime import RunStoppedError, WorkerError
 from reach.sweep import SweepConfig
 from reach.training.config import TrainConfig
+from reach.training.recipes import parse_recipe, recipes_help
 from reach.vision.frames import FramesConfig
 
 
@@ -53,7 +54,7 @@ class Bench:
 
 
 Command = Union[  # noqa: UP007
-    Annotated[TrainConfig, subcommand("train", description=_about(TrainConfig))],
+    Annotated[TrainConfig, subcommand("train", description=_about(TrainConfig) + "\n\n" + recipes_help())],
     Annotated[EvalConfig, subcommand("eval", description=_about(EvalConfig))],
     Annotated[RecordConfig, subcommand("record", description=_about(RecordConfig))],
     Annotated[ReportConfig, subcommand("report", description=_about(ReportConfig))],
@@ -88,7 +89,15 @@ RUNNERS: dict[type, str] = {
 
 def parse(argv: list[str] | None = None) -> object:
     """The command's config that ``argv`` (the arguments after ``reach``) gives; tyro prints
-    the usage and raises ``SystemExit`` for bad or missing options and for ``--help``."""
+    the usage and raises ``SystemExit`` for bad or missing options and for ``--help``.
+    ``reach train RECIPE ...`` starts from the named recipe instead of the defaults."""
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) > 1 and argv[0] == "train" and not argv[1].startswith("-"):
+        try:
+            return parse_recipe(argv[1], argv[2:])
+        except ValueError as exc:
+            print(f"reach: error: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
     return tyro.cli(OmitSubcommandPrefixes[Command], args=argv, prog="reach")
 
 

@@ -1,0 +1,78 @@
+"""Named recipes: each is a recorded BENCHMARKS.md command, valid, overridable, listed."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from pathlib import Path
+
+import pytest
+
+from reach.cli import main, parse
+from reach.training.config import TrainConfig
+from reach.training.recipes import BOOKKEEPING, RECIPES
+from tests.test_docs import DOCS, argv
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def learning_fields(cfg: TrainConfig) -> dict:
+    """Every field but the ones that do not change what a run learns, and its seed."""
+    values = dataclasses.asdict(cfg)
+    return {k: v for k, v in values.items() if k not in (*BOOKKEEPING, "seed")}
+
+
+@functools.cache
+def recorded_configs() -> tuple[TrainConfig, ...]:
+    configs = []
+    for name, _, command in DOCS:
+        if name == "BENCHMARKS.md" and command.startswith("reach train "):
+            cfg = parse(argv(command))
+            if isinstance(cfg, TrainConfig):
+                configs.append(cfg)
+    return tuple(configs)
+
+
+@pytest.mark.parametrize("name", list(RECIPES))
+def test_recipe_is_a_recorded_command_of_benchmarks(name: str) -> None:
+    recipe = RECIPES[name]
+    lines = (ROOT / "BENCHMARKS.md").read_text().splitlines()
+    headings = {line.lstrip("#").strip() for line in lines if line.startswith("#")}
+    assert recipe.section in headings
+    mine = learning_fields(parse(["train", name, "--out", "runs/x"]))
+    assert any(learning_fields(cfg) == mine for cfg in recorded_configs())
+
+
+@pytest.mark.parametrize("name", list(RECIPES))
+def test_recipe_validates(name: str, tmp_path: Path) -> None:
+    cfg = parse(["train", name, "--out", str(tmp_path / "run")])
+    assert isinstance(cfg, TrainConfig)
+    cfg.validate()
+    assert not (tmp_path / "run").exists()
+
+
+def test_overrides_change_only_what_they_name() -> None:
+    base = parse(["train", "dqn-sim", "--out", "a"])
+    cfg = parse(["train", "dqn-sim", "--out", "b", "--seed", "3", "--dqn.learning-rate", "5e-4"])
+    assert (cfg.seed, cfg.dqn.learning_rate, cfg.steps, cfg.dqn.aux_weight) == (3, 5e-4, 480_000, 10.0)
+    dqn = dataclasses.replace(cfg.dqn, learning_rate=base.dqn.learning_rate)
+    assert dataclasses.replace(cfg, out=base.out, seed=base.seed, dqn=dqn) == base
+    # a recipe's bookkeeping is the defaults', not the recorded command's
+    assert base.keep_checkpoints == TrainConfig(out=Path("x")).keep_checkpoints
+
+
+def test_unknown_recipe_is_refused_in_one_line(capsys: pytest.CaptureFixture, tmp_path: Path) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "dqn-sm", "--out", str(tmp_path / "r")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "dqn-sm" in err and "dqn-sim" in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_train_help_lists_every_recipe(capsys: pytest.CaptureFixture) -> None:
+    with pytest.raises(SystemExit):
+        parse(["train", "--help"])
+    text = capsys.readouterr().out
+    for name, recipe in RECIPES.items():
+        assert name in text and recipe.about in text
