@@ -1,9 +1,10 @@
-"""The ``reach`` commands that README.md and BENCHMARKS.md give in code blocks parse as
-written: every flag exists, takes the value shown, and no required option is missing (a
+"""The ``reach`` commands that README.md, BENCHMARKS.md and the guides give in code blocks
+parse as written: every flag exists, takes the value shown, and no required option is missing (a
 renamed or removed flag, or one made required, fails here before a reader finds it)."""
 
 from __future__ import annotations
 
+import runpy
 import shlex
 from pathlib import Path
 
@@ -42,17 +43,32 @@ def argv(command: str) -> list[str]:
     return [PLACEHOLDERS.get(w.strip("[]"), w.strip("[]")) for w in words]
 
 
-DOCS = [
-    (name, line, cmd)
-    for name in ("README.md", "BENCHMARKS.md")
-    for line, cmd in code_commands((ROOT / name).read_text())
-]
+DOCUMENTS = ("README.md", "BENCHMARKS.md", "docs/guide.md", "docs/ARCHITECTURE.md")
+DOCS = [(name, line, cmd) for name in DOCUMENTS for line, cmd in code_commands((ROOT / name).read_text())]
 
 
 def test_the_documents_give_commands() -> None:
     names = {name for name, _, _ in DOCS}
-    assert names == {"README.md", "BENCHMARKS.md"}
+    assert names == {"README.md", "BENCHMARKS.md", "docs/guide.md"}
     assert len(DOCS) >= 30
+
+
+def test_readme_results_table_is_the_generated_one() -> None:
+    """README.md's results table is what scripts/results_table.py makes of the eval JSONs."""
+    script = runpy.run_path(str(ROOT / "scripts" / "results_table.py"))
+    assert script["readme_table"]((ROOT / "README.md").read_text()) == script["table"]()
+
+
+def test_readme_first_training_command_is_a_recipe() -> None:
+    from reach.training.recipes import RECIPES
+
+    first = next(cmd for name, _, cmd in DOCS if name == "README.md" and cmd.startswith("reach train "))
+    assert shlex.split(first)[2] in RECIPES
+
+
+def test_no_document_refers_to_a_design_file_outside_the_repository() -> None:
+    for path in [ROOT / "README.md", ROOT / "BENCHMARKS.md", *(ROOT / "docs").glob("*.md")]:
+        assert "DESIGN.md" not in path.read_text(), path
 
 
 @pytest.mark.parametrize(("name", "line", "command"), DOCS, ids=[f"{n}:{line}" for n, line, _ in DOCS])

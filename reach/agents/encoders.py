@@ -2,8 +2,7 @@
 
 The convolutional encoder is chosen for CPU speed: an 8x8 stride-4 first layer (the
 Nature DQN stem) shrinks a 64x64 image to 15x15 at once, so the later layers touch 18x
-fewer positions than after a 5x5 stride-2 stem (DESIGN.md: about 140 updates/s at batch 32
-against 18/s on 2 cores). The default widths are half of Nature's (16, 32, 32 channels
+fewer positions than after a 5x5 stride-2 stem. The default widths are half of Nature's (16, 32, 32 channels
 instead of 32, 64, 64): a quarter of the multiply-adds, ample for the few shapes and
 colours of a reaching scene. Output sizes are inferred from the observation space with a
 dummy forward pass, never hard-coded.

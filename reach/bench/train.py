@@ -58,9 +58,9 @@ def bench_dqn_config(cfg: BenchTrainConfig) -> DQNConfig:
         buffer_size=cfg.buffer_size,
         learning_starts=cfg.learning_starts,
         n_step=1,
-        munchausen_alpha=0.0,  # double DQN, as measured since 2026-12-14 (SB3 has no Munchausen)
-        encoder="conv",  # the flattened conv encoder measured since 2026-12-14 (like SB3's NatureCNN)
-        ema_tau=0.0,  # no averaged greedy weights, as measured since 2026-12-14 (SB3 keeps none)
+        munchausen_alpha=0.0,  # double DQN targets (SB3 has no Munchausen)
+        encoder="conv",  # the flattened conv encoder (like SB3's NatureCNN)
+        ema_tau=0.0,  # no averaged greedy weights (SB3 keeps none)
     )
 
 

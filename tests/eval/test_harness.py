@@ -25,7 +25,7 @@ def test_eval_json_follows_the_design_schema(run_dir: Path, tmp_path: Path) -> N
     assert {"run", "checkpoint", "seed", "episodes", "domains"} <= set(data)
     assert isinstance(data["run"], str) and isinstance(data["checkpoint"], str)
     assert data["seed"] == 0 and data["episodes"] == 3
-    # the step of the checkpoint it scored (an addition to DESIGN.md's keys)
+    # the step of the checkpoint it scored (docs/ARCHITECTURE.md, eval JSON)
     assert data["checkpoint_step"] == load_checkpoint(Path(data["checkpoint"]))["step"]
     for entry in data["domains"].values():
         assert {"success_rate", "ci95", "final_distance_mean", "steps_mean", "per_episode"} <= set(entry)
