@@ -9,6 +9,7 @@ import inspect
 import os
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Annotated, Union
 
 import tyro
@@ -26,6 +27,7 @@ from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
 from reach.eval.study import StudyConfig
 from reach.lifetime import RunStoppedError, WorkerError
+from reach.pretrained import PretrainedConfig
 from reach.sweep import SweepConfig
 from reach.training.config import TrainConfig
 from reach.training.recipes import parse_recipe, recipes_help
@@ -65,6 +67,7 @@ Command = Union[  # noqa: UP007
     Annotated[FramesConfig, subcommand("frames", description=_about(FramesConfig))],
     Annotated[DemoConfig, subcommand("demo", description=_about(DemoConfig))],
     Annotated[ClassicConfig, subcommand("classic", description=_about(ClassicConfig))],
+    Annotated[PretrainedConfig, subcommand("pretrained", description=_about(PretrainedConfig))],
 ]
 
 
@@ -84,6 +87,7 @@ RUNNERS: dict[type, str] = {
     StudyConfig: "reach.eval.study:run_study",
     SweepConfig: "reach.sweep:run_sweep",
     ClassicConfig: "reach.classic:run",
+    PretrainedConfig: "reach.pretrained:run",
 }
 
 
@@ -101,6 +105,18 @@ def parse(argv: list[str] | None = None) -> object:
     return tyro.cli(OmitSubcommandPrefixes[Command], args=argv, prog="reach")
 
 
+def resolve_pretrained(cmd: object) -> object:
+    """``cmd`` with each ``pretrained:NAME`` run (``run``, or report's ``inputs``) replaced by
+    the shipped policy's folder."""
+    from reach.pretrained import resolve
+
+    if isinstance(getattr(cmd, "run", None), Path):
+        return dataclasses.replace(cmd, run=resolve(cmd.run))
+    if isinstance(getattr(cmd, "inputs", None), tuple):
+        return dataclasses.replace(cmd, inputs=tuple(resolve(p) for p in cmd.inputs))
+    return cmd
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the chosen command; errors print one line and exit 2."""
     cmd = parse(argv)
@@ -113,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         sink = open(os.devnull, "w") if quiet else contextlib.nullcontext(sys.stdout)  # noqa: SIM115
         with sink as out, contextlib.redirect_stdout(out):
-            getattr(importlib.import_module(module), function)(cmd)
+            getattr(importlib.import_module(module), function)(resolve_pretrained(cmd))
     except (ValueError, FileNotFoundError, FileExistsError) as exc:
         print(f"reach: error: {exc}", file=sys.stderr)
         return 2

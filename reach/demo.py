@@ -3,10 +3,13 @@
 1. the simulator's speed against gymnasium and dm_control (``reach bench env``, short);
 2. a frame grid of every domain;
 3. the short version of ``reach study``: DQN on synthetic and on randomized images,
-   evaluated on the same episode seeds across domains, the report and recordings.
+   evaluated on the same episode seeds across domains, the report and recordings;
+4. a policy shipped with the package (``pretrained:dqn-sim``) evaluated on the same
+   episodes and recorded, so the report shows a policy that reaches beside the short runs.
 
-The training runs are far too short for good policies: the demo shows the whole
-pipeline, not the study's result (BENCHMARKS.md has the measured figures).
+The study's training runs are far too short for good policies: they show the pipeline,
+not the study's result (BENCHMARKS.md has the measured figures). The report labels the
+shipped policy's rows as shipped.
 """
 
 from __future__ import annotations
@@ -17,10 +20,17 @@ from pathlib import Path
 from reach.agents.dqn import DQNConfig
 from reach.bench.env import BenchEnvConfig
 from reach.bench.env import run as bench_env
-from reach.eval.study import StudyConfig, run_study
+from reach.eval.harness import EvalConfig, evaluate_run
+from reach.eval.record import RecordConfig, record_run
+from reach.eval.report import ReportConfig, write_report
+from reach.eval.study import SYNTHETIC_EVAL, StudyConfig, run_study
+from reach.pretrained import PREFIX, resolve
 from reach.vision.domains import domain_names
 from reach.vision.frames import FramesConfig
 from reach.vision.frames import run as frames
+
+PRETRAINED = "dqn-sim"
+"""The shipped policy the demo evaluates and records."""
 
 
 @dataclass(frozen=True)
@@ -57,7 +67,7 @@ def run(cfg: DemoConfig) -> None:
     dqn = DQNConfig(
         learning_starts=min(2_000, cfg.steps // 4), buffer_size=max(1_000, min(100_000, cfg.steps))
     )
-    run_study(
+    evals = run_study(
         # the sim-to-real arm takes most of an hour (reach study or reach train --agent transfer)
         StudyConfig(
             out=cfg.out / "study",
@@ -68,6 +78,29 @@ def run(cfg: DemoConfig) -> None:
             transfer_domain="",
         )
     )
+    shipped = PREFIX + PRETRAINED
+    print(f"== the shipped policy {shipped} on the study's episodes")
+    pretrained_eval = cfg.out / "study" / f"eval-pretrained-{PRETRAINED}.json"
+    evaluate_run(
+        EvalConfig(
+            run=resolve(shipped),
+            out=pretrained_eval,
+            domains=",".join(SYNTHETIC_EVAL),
+            episodes=cfg.episodes,
+            seed=cfg.seed,
+        )
+    )
+    record_run(
+        RecordConfig(
+            run=resolve(shipped),
+            out=cfg.out / f"pretrained-{PRETRAINED}.rrd",
+            domain="sim",
+            episodes=3,
+            seed=cfg.seed,
+        )
+    )
+    write_report(ReportConfig(inputs=(*evals, pretrained_eval), out=cfg.out / "study" / "report"))
     print(
-        f"demo outputs in {cfg.out}/: bench_env.json, frames.png, study/ (runs, evals, report/, recordings)"
+        f"demo outputs in {cfg.out}/: bench_env.json, frames.png, study/ (runs, evals, report/, recordings), "
+        f"pretrained-{PRETRAINED}.rrd"
     )

@@ -180,7 +180,19 @@ def _row_label(data: dict[str, Any]) -> str:
     # an eval JSON may predate checkpoint_step
     step = f", step {data['checkpoint_step']:,}" if "checkpoint_step" in data else ""
     agent = _agent_label(config, data)
-    return f"{agent} on {config.get('domain', '?')} (seed {config.get('seed', '?')}{step})"
+    label = f"{agent} on {config.get('domain', '?')} (seed {config.get('seed', '?')}{step})"
+    shipped = shipped_name(Path(data["run"]))
+    return f"shipped pretrained:{shipped}: {label}" if shipped else label
+
+
+def shipped_name(run: Path) -> str | None:
+    """The name of the pretrained policy ``run`` is the folder of, if it is one."""
+    from reach.pretrained import ROOT
+
+    try:
+        return run.resolve().relative_to(ROOT).parts[0]
+    except (ValueError, IndexError):
+        return None
 
 
 def _table_section(title: str, note: str, heads: list[str], columns: list[str]) -> list[str]:
@@ -252,9 +264,19 @@ def findings(evals: list[tuple[Path, dict]]) -> list[str]:
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for _, data in evals:
         config = _run_config(Path(data["run"])) or {}
-        key = (_agent_label(config, data), str(config.get("task", "?")), str(config.get("domain", "?")))
+        agent = _agent_label(config, data)
+        shipped = shipped_name(Path(data["run"]))
+        agent = f"shipped pretrained:{shipped} ({agent})" if shipped else agent
+        key = (agent, str(config.get("task", "?")), str(config.get("domain", "?")))
         groups.setdefault(key, []).append(data)
     lines = []
+    if any(shipped_name(Path(data["run"])) for _, data in evals):
+        lines += [
+            "Policies marked *shipped* come with reach, trained by their recipe (`reach pretrained` "
+            "names the command and the success recorded when it was shipped); every other row is "
+            "a run given to this report.",
+            "",
+        ]
     for (agent, task, trained), datas in groups.items():
         who = f"{agent} trained on `{trained}` ({task}, {len(datas)} seed{'s' if len(datas) > 1 else ''})"
         own = [d["domains"][trained]["success_rate"] for d in datas if trained in d["domains"]]
