@@ -60,6 +60,27 @@ class FitStoppedError(Exception):
         self.state = state
 
 
+def batch_losses(
+    net: PerceptionNet,
+    batch: torch.Tensor,
+    states: torch.Tensor,
+    actions: torch.Tensor,
+    pixels: torch.Tensor,
+    discrete: bool,
+) -> dict[str, torch.Tensor]:
+    """The losses of one augmented batch: state, keypoints and heatmaps against the
+    (shifted) keypoint ``pixels``, and the teacher's actions when the net has an action head."""
+    predicted, out, points = net(batch)
+    losses = {
+        "state": state_loss(predicted, states, net.n_joints),
+        "keypoints": keypoint_loss(net, points, pixels),
+        "heatmap": heatmap_loss(net, net.last_maps, pixels),
+    }
+    if out is not None:
+        losses["action"] = action_loss(out, actions, discrete)
+    return losses
+
+
 def fit(
     net: PerceptionNet,
     frames: Frames,
@@ -94,15 +115,8 @@ def fit(
     for i in range(first, cfg.updates):
         idx = torch.randint(len(frames), (cfg.batch_size,), generator=generator)
         batch, shift = augment(images[idx], cfg, generator)
-        predicted, out, points = net(batch)
         moved = pixels[idx] + shift[:, None, :]
-        losses = {
-            "state": state_loss(predicted, states[idx], net.n_joints),
-            "keypoints": keypoint_loss(net, points, moved),
-            "heatmap": heatmap_loss(net, net.last_maps, moved),
-        }
-        if out is not None:
-            losses["action"] = action_loss(out, actions[idx], discrete)
+        losses = batch_losses(net, batch, states[idx], actions[idx], moved, discrete)
         loss = (
             losses["state"]
             + KEYPOINT_WEIGHT * losses["keypoints"]

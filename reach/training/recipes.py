@@ -59,7 +59,7 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "dqn-sim",
             "DQN on reach-3dof `sim` pixels: keypoint encoder, auxiliary loss, 20 minutes",
-            "Learning from pixels (issue 4): `sim` met, `synthetic` met on the mean",
+            "DQN from pixels: `sim` and `synthetic`, 90% in 20 minutes",
             "reach train --task reach-3dof --agent dqn --domain sim --reward progress "
             "--steps 480000 --time-limit 1200 --eval-every 60000 --eval-episodes 50 "
             "--checkpoint-every 10000 --keep-checkpoints 100 --seed S --dqn.encoder keypoints "
@@ -68,7 +68,7 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "dqn-synthetic",
             "DQN on reach-3dof `synthetic` images drawn from the joint readings, 20 minutes",
-            "Learning from pixels (issue 4): `sim` met, `synthetic` met on the mean",
+            "DQN from pixels: `sim` and `synthetic`, 90% in 20 minutes",
             "reach train --task reach-3dof --agent dqn --domain synthetic --reward progress "
             "--steps 560000 --time-limit 1200 --eval-every 80000 --eval-episodes 50 "
             "--checkpoint-every 10000 --keep-checkpoints 100 --seed S --dqn.encoder keypoints "
@@ -77,7 +77,7 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "ddpg-sim",
             "DDPG on reach-3dof `sim` pixels: keypoint encoder, auxiliary loss, 40 minutes",
-            "DQN training speed and replay memory against Stable-Baselines3 (issue 4)",
+            "DDPG from pixels: `sim`, 80% in 40 minutes",
             "reach train --task reach-3dof --agent ddpg --domain sim --reward progress "
             "--steps 400000 --time-limit 2400 --eval-every 20000 --eval-episodes 50 "
             "--checkpoint-every 10000 --keep-checkpoints 100 --seed S "
@@ -86,7 +86,7 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "ddpg-reacher-easy",
             "DDPG on dm_control's reacher-easy from 84 px pixels, DrQ's setting, 100k env steps",
-            "DDPG on dm_control's reacher-easy from pixels, on the CPU (the GPU check's setting)",
+            "DDPG on dm_control's reacher-easy (the GPU check's setting, on the CPU)",
             "reach train --task dmc-reacher-easy --agent ddpg --image-size 84 --frame-stack 3 "
             "--action-repeat 4 --steps 25000 --ddpg.batch-size 256 --ddpg.gamma 0.99 "
             "--ddpg.std-steps 25000 --ddpg.learning-starts 1000 --eval-every 2500 --eval-episodes 10 "
