@@ -35,6 +35,7 @@ class Row:
 
 
 R = "docs/results"
+WIDE = f"{R}/randomized/eval_randomized_wide_128_pretrain7000_inorm_s[0-9]_2026-12-17.json"
 MODULAR = f"{R}/transfer/eval_transfer_broad_s*_modular_2026-12-20.json"
 STUDENT = f"{R}/transfer/eval_transfer_broad_s*_student_2026-12-20.json"
 ROWS = (
@@ -47,6 +48,8 @@ ROWS = (
         "sim",
         "return_mean",
     ),
+    Row("dqn-randomized-wide", WIDE, "randomized-wide"),
+    Row("dqn-randomized-wide", WIDE, "realistic"),
     Row("transfer-broad", MODULAR, "randomized-broad", policy="modular"),
     Row("transfer-broad", MODULAR, "realistic", policy="modular"),
     Row("transfer-broad", STUDENT, "realistic", policy="student"),

@@ -30,9 +30,6 @@ class DQNConfig(AgentConfig):
     """Act greedily with a Polyak average of the online weights (0: off): after the n-th
     update ``ema = (1 - w) * ema + w * online`` with ``w = max(ema_tau, 1 / n)``. Only the
     greedy policy uses it; exploration and the TD targets use the online and target nets."""
-    lr_end_factor: float = 1.0
-    """Step size at the end of the run as a fraction of ``learning_rate``, reached linearly
-    over the run's env steps (1: constant)."""
     gradient_steps: int = 1
     """Updates each time ``train_freq`` steps have passed."""
     target_update_interval: int = 500
@@ -73,14 +70,10 @@ class DQNConfig(AgentConfig):
     """Batches of the pretraining fit."""
     pretrain_lr: float = 5e-4
     """Adam step size of the pretraining fit (its own optimiser)."""
-    freeze_encoder: bool = False
-    """Keep the encoder's weights fixed during RL (the heads still learn)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
         self.validate_shared("dqn")
-        if not 0 < self.lr_end_factor <= 1:
-            raise ValueError(f"dqn.lr_end_factor: in (0, 1], got {self.lr_end_factor}")
         for name in ("gradient_steps", "target_update_interval", "pretrain_frames", "pretrain_updates"):
             if getattr(self, name) < 1:
                 raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
@@ -195,12 +188,6 @@ class DQN:
         self.updates = 0
         self._last_target_step = 0
 
-    def learning_rate(self) -> float:
-        """Adam step size now: ``learning_rate`` scaled linearly to ``lr_end_factor`` times it
-        over the run (a function of the env step, so a resumed run continues the schedule)."""
-        factor = linear_schedule(1.0, self.cfg.lr_end_factor, self.step / self.total_steps)
-        return self.cfg.learning_rate * factor
-
     def epsilon(self) -> float:
         """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_fraction`` of the run."""
         frac = self.step / (self.cfg.eps_fraction * self.total_steps + 1e-9)
@@ -260,11 +247,7 @@ class DQN:
         self, obs: torch.Tensor, action: torch.Tensor, target: torch.Tensor, batch: Batch
     ) -> tuple[torch.Tensor, dict[str, float]]:
         """The Huber TD loss plus the weighted auxiliary loss, and their statistics."""
-        if self.cfg.freeze_encoder:
-            with torch.no_grad():
-                features = self.q.encoder(obs)
-        else:
-            features = self.q.encoder(obs)
+        features = self.q.encoder(obs)
         q = self.q.head(features).gather(1, action[:, None]).squeeze(1)
         td_loss = loss = F.smooth_l1_loss(q, target)
         stats = {"loss": float(td_loss.detach()), "q_mean": float(q.detach().mean())}
@@ -280,10 +263,6 @@ class DQN:
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         grad_norm = nn.utils.clip_grad_norm_(self.q.parameters(), self.cfg.max_grad_norm)
-        if self.cfg.lr_end_factor != 1.0:
-            lr = self.learning_rate()
-            for group in self.optimizer.param_groups:
-                group["lr"] = lr
         self.optimizer.step()
         self.updates += 1
         if self.cfg.tau < 1.0:

@@ -66,6 +66,12 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
         # to continue from, so the run starts again, with the configuration it had.
         source, state = run.config, None
         saved = run.read_config()
+    if saved.get("removed"):
+        settings = ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in saved["removed"].items())
+        raise CheckpointError(
+            f"{source} was trained with {settings}, which this reach no longer has; "
+            "it can be evaluated and recorded, not resumed"
+        )
     current = cfg.to_json()
     check_compatible(saved, current, AGENT_KEYS, source)
     check_agent_hyperparameters(saved, current, source)

@@ -36,7 +36,7 @@ from typing import Any
 from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
 from reach.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 """The version of config.json this code writes."""
 
 _V1_RUN_VALUES: dict[str, Any] = {"frame_stack": 1, "action_repeat": None}
@@ -48,8 +48,6 @@ _V1_AGENT_VALUES: dict[str, dict[str, Any]] = {
         "aux_weight": 0.0,
         "aux_links": False,
         "pretrain_episodes": 0,
-        "freeze_encoder": False,
-        "lr_end_factor": 1.0,
         "ema_tau": 0.0,
         "input_norm": False,
     },
@@ -61,8 +59,15 @@ no auxiliary loss, no supervised start, a constant step size, no averaged weight
 not standardized; DDPG with the conv encoder, no averaged weights, no auxiliary loss."""
 
 
+_V2_REMOVED: dict[str, dict[str, Any]] = {"dqn": {"freeze_encoder": False, "lr_end_factor": 1.0}}
+"""Experiment switches that versions 1 and 2 had and version 3 dropped, with the value at
+which they changed nothing. A run that set one otherwise still loads and evaluates (neither
+touches the greedy policy), but it cannot be resumed: this code would train it differently."""
+
+
 def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
-    """A configuration of any known schema version as the current version reads it."""
+    """A configuration of any known schema version as the current version reads it. A run
+    that set a removed switch is marked with ``removed`` (the switches and their values)."""
     version = config.get("schema_version", 1)
     if not isinstance(version, int) or not 1 <= version <= SCHEMA_VERSION:
         raise CheckpointError(
@@ -73,6 +78,19 @@ def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
         config = {**_V1_RUN_VALUES, **config}
         if agent in _V1_AGENT_VALUES and isinstance(config.get(agent, {}), dict):
             config[agent] = {**_V1_AGENT_VALUES[agent], **config.get(agent, {})}
+    if version <= 2:
+        config = dict(config)
+        removed = {}
+        for agent, fields in _V2_REMOVED.items():
+            if isinstance(config.get(agent), dict):
+                kept = dict(config[agent])
+                for name, neutral in fields.items():
+                    value = kept.pop(name, neutral)
+                    if value != neutral:
+                        removed[f"{agent}.{name}"] = value
+                config[agent] = kept
+        if removed:
+            config["removed"] = removed
     return {**config, "schema_version": SCHEMA_VERSION}
 
 

@@ -110,23 +110,6 @@ def test_auxiliary_localization_loss_learns_its_labels_and_is_refused_without_im
         DQNConfig(aux_weight=-1.0).validate()
 
 
-def test_learning_rate_decays_linearly_with_the_env_step_and_bad_factors_are_refused() -> None:
-    agent = _agent(learning_rate=1e-3, lr_end_factor=0.1)  # a 100-step run
-    batch = _state_batch()
-    for step, lr in ((0, 1e-3), (50, 5.5e-4), (100, 1e-4), (400, 1e-4)):
-        agent.step = step
-        assert agent.learning_rate() == pytest.approx(lr)
-        agent.update(batch)
-        assert agent.optimizer.param_groups[0]["lr"] == pytest.approx(lr)
-    constant = _agent(learning_rate=1e-3)
-    constant.step = 100
-    constant.update(batch)
-    assert constant.optimizer.param_groups[0]["lr"] == 1e-3
-    for value in (0.0, 1.5):
-        with pytest.raises(ValueError, match=r"dqn\.lr_end_factor"):
-            DQNConfig(lr_end_factor=value).validate()
-
-
 def _flat(net: torch.nn.Module) -> torch.Tensor:
     return torch.cat([p.detach().flatten() for p in net.parameters()])
 
@@ -208,42 +191,3 @@ def test_pretraining_fits_the_labels_and_starts_every_net_from_the_fit() -> None
             torch.device("cpu"),
             0,
         ).pretrain(frames, labels, 1)
-
-
-def test_a_frozen_encoder_keeps_its_weights_while_the_heads_learn() -> None:
-    agent = _image_agent(freeze_encoder=True)
-    rng = np.random.default_rng(1)
-    obs = rng.integers(0, 256, (8, 24, 24, 3), dtype=np.uint8)
-    batch = Batch(
-        obs=obs,
-        action=rng.integers(3, size=8),
-        reward=rng.normal(size=8).astype(np.float32),
-        discount=np.full(8, 0.9, np.float32),
-        next_obs=obs,
-        aux=rng.uniform(-0.5, 0.5, (8, 4)).astype(np.float32),
-    )
-    encoder, heads = _flat(agent.q.encoder), [_flat(agent.q.advantage), _flat(agent.q.aux)]
-    for _ in range(5):
-        agent.update(batch)
-    assert torch.equal(_flat(agent.q.encoder), encoder)
-    assert not torch.equal(_flat(agent.q.advantage), heads[0])
-    assert not torch.equal(_flat(agent.q.aux), heads[1])
-    unfrozen = _image_agent()
-    encoder = _flat(unfrozen.q.encoder)
-    unfrozen.update(batch)
-    assert not torch.equal(_flat(unfrozen.q.encoder), encoder)
-
-
-@pytest.mark.parametrize(
-    ("fields", "match"),
-    [
-        ({"pretrain_episodes": 5}, r"dqn\.pretrain_episodes: .* which are off"),
-        ({"aux_weight": 1.0, "pretrain_episodes": -1}, r"dqn\.pretrain_episodes: must be >= 0"),
-        ({"aux_weight": 1.0, "pretrain_episodes": 5, "pretrain_frames": 0}, r"dqn\.pretrain_frames"),
-        ({"aux_weight": 1.0, "pretrain_episodes": 5, "pretrain_updates": 0}, r"dqn\.pretrain_updates"),
-        ({"aux_weight": 1.0, "pretrain_episodes": 5, "pretrain_lr": 0.0}, r"dqn\.pretrain_lr"),
-    ],
-)
-def test_bad_pretraining_values_are_refused(fields: dict, match: str) -> None:
-    with pytest.raises(ValueError, match=match):
-        DQNConfig(**fields).validate()

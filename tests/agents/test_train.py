@@ -655,3 +655,35 @@ def test_pretraining_frames_are_those_one_env_renders_for_any_number_of_workers(
         got = pretrain_module.pretrain_data("reach-3dof", kwargs, 6, 5, 7, True, False, workers)
         for a, b in zip(got, want, strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+def test_a_version_2_run_with_a_removed_switch_evaluates_but_is_not_resumed(tmp_path: Path) -> None:
+    """Version 3 dropped ``dqn.freeze_encoder`` and ``dqn.lr_end_factor``: a run that set one
+    is still evaluated with its own network, and refused by name on --resume; a run that left
+    them at their neutral values resumes as before."""
+    from reach.eval.policy import load_agent
+    from reach.sim import make_env
+    from reach.training.checkpoint import load_checkpoint, save_checkpoint
+    from reach.training.resume import resume_state
+
+    cfg = _cfg(tmp_path, steps=80)
+    train(cfg)
+    latest = cfg.out / "checkpoints" / "latest.pt"
+    state = load_checkpoint(latest)
+    neutral = {**state["config"], "schema_version": 2}
+    neutral["dqn"] = {**neutral["dqn"], "freeze_encoder": False, "lr_end_factor": 1.0}
+    save_checkpoint({**state, "config": neutral}, latest)
+    again = dataclasses.replace(cfg, resume=True, steps=80)
+    assert resume_state(again)["step"] == state["step"]
+
+    changed = {**neutral, "dqn": {**neutral["dqn"], "freeze_encoder": True}}
+    save_checkpoint({**state, "config": changed}, latest)
+    with pytest.raises(CheckpointError, match=r"--dqn\.freeze-encoder True.*not resumed"):
+        resume_state(again)
+    config = migrate(changed, latest)
+    assert "freeze_encoder" not in config["dqn"] and config["removed"] == {"dqn.freeze_encoder": True}
+    env = make_env("reach-3dof", obs_mode="pixels", image_size=cfg.image_size)
+    agent = load_agent(str(cfg.out), str(latest), config, env)
+    obs, _ = env.reset(seed=0)
+    assert agent.act(obs[None], eval_mode=True).shape == (1,)
+    env.close()
