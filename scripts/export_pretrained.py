@@ -27,23 +27,11 @@ from reach.io import atomic_write_json, atomic_write_text
 from reach.pretrained import ROOT
 from reach.sim import make_env
 from reach.training.checkpoint import load_checkpoint, load_into, save_checkpoint
-from reach.training.config import agent_config_from, build_agent, env_kwargs_from
+from reach.training.config import agent_of_run, env_kwargs_from
 from reach.training.recipes import BOOKKEEPING, RECIPES, parse_recipe
 from reach.training.rundir import RunDir, migrate
 
 TARGETS = {"q_target": "q", "critic_target": "critic"}
-
-
-def _agent(config: dict, env) -> object:
-    return build_agent(
-        agent_config_from(config),
-        config["task"],
-        env.observation_space,
-        env.action_space,
-        config["steps"],
-        torch.device("cpu"),
-        0,
-    )
 
 
 def slim_state(state: dict, fresh: dict) -> dict:
@@ -100,10 +88,10 @@ def main() -> None:
     domain = config["domain"]
     env = make_env(config["task"], **env_kwargs_from(config, domain))
     torch.set_num_threads(1)
-    agent = _agent(config, env)
+    agent = agent_of_run(config, env)
     load_into(agent, checkpoint["agent_state"], run.latest)
-    slim = slim_state(agent.state_dict(), _agent(config, env).state_dict())
-    check = _agent(config, env)
+    slim = slim_state(agent.state_dict(), agent_of_run(config, env).state_dict())
+    check = agent_of_run(config, env)
     load_into(check, slim, "slim")
     if not np.array_equal(greedy_actions(agent, env), greedy_actions(check, env)):
         sys.exit("export_pretrained: the slim checkpoint acts differently; nothing written")

@@ -28,19 +28,11 @@ def load_agent(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) 
     if key not in _AGENTS:
         import torch
 
-        from reach.training.config import agent_config_from, build_agent
+        from reach.training.config import agent_of_run
 
         torch.set_num_threads(1)
         state = load_checkpoint(Path(checkpoint))
-        agent = build_agent(
-            agent_config_from(config),
-            config["task"],
-            env.observation_space,
-            env.action_space,
-            config["steps"],
-            torch.device("cpu"),
-            0,
-        )
+        agent = agent_of_run(config, env)
         load_into(agent, state["agent_state"], checkpoint)
         _AGENTS[key] = agent
     return _AGENTS[key]

@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 import gymnasium as gym
 import torch
+from tyro.conf import Suppress
 
 from reach.agents.aux import needs_images
 from reach.agents.ddpg import DDPG, DDPGConfig
@@ -137,6 +138,9 @@ class TrainConfig:
     URL (rerun+http://HOST:PORT/proxy) or a port on this machine."""
     quiet: bool = False
     """Print nothing but errors: no progress, no summary (files are written as usual)."""
+    recipe: Suppress[str | None] = None
+    """The named recipe this configuration started from (``reach train RECIPE``), kept in
+    config.json so that ``--resume`` can say which recipe continues the run."""
     dqn: DQNConfig = field(default_factory=DQNConfig)
     """DQN hyperparameters."""
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
@@ -295,6 +299,20 @@ def build_agent(
     if isinstance(agent_cfg, DDPGConfig):
         return DDPG(obs_space, action_space, agent_cfg, steps, device, seed)
     return DQN(obs_space, action_space, agent_cfg, steps, device, seed, task_joints(task))
+
+
+def agent_of_run(config: dict[str, Any], env: gym.Env) -> DQN | DDPG:
+    """A fresh agent of a run's (migrated) configuration for ``env``'s spaces, on the CPU
+    (to load a checkpoint into: evaluation, recording, export)."""
+    return build_agent(
+        agent_config_from(config),
+        config["task"],
+        env.observation_space,
+        env.action_space,
+        config["steps"],
+        torch.device("cpu"),
+        0,
+    )
 
 
 def agent_config_from(config: dict[str, Any]) -> DQNConfig | DDPGConfig:

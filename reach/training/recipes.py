@@ -17,7 +17,7 @@ from reach.training.config import TrainConfig
 
 # Fields a recorded command set that do not change what a run learns (how many checkpoints it
 # keeps on disk); the recipes leave them at the defaults.
-BOOKKEEPING = ("out", "keep_checkpoints", "progress", "quiet")
+BOOKKEEPING = ("out", "keep_checkpoints", "progress", "quiet", "recipe")
 
 
 @dataclass(frozen=True)
@@ -43,13 +43,14 @@ class Recipe:
         import tyro
 
         cfg = tyro.cli(TrainConfig, args=self.args(), prog=f"reach train {self.name}")
-        return dataclasses.replace(cfg, **_bookkeeping_defaults())
+        return dataclasses.replace(cfg, **_bookkeeping_defaults(), recipe=self.name)
 
 
 def _bookkeeping_defaults() -> dict[str, Any]:
     import tyro
 
-    defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig) if f.name in BOOKKEEPING}
+    kept = set(BOOKKEEPING) - {"recipe"}
+    defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig) if f.name in kept}
     return {**defaults, "out": tyro.MISSING}
 
 

@@ -73,6 +73,11 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
             "it can be evaluated and recorded, not resumed"
         )
     current = cfg.to_json()
+    if saved.get("recipe") and saved["recipe"] != current.get("recipe"):
+        raise CheckpointError(
+            f"{source} was started from recipe {saved['recipe']}: resume it with "
+            f"reach train {saved['recipe']} --out {cfg.out} --resume (and the options it was given)"
+        )
     check_compatible(saved, current, AGENT_KEYS, source)
     check_agent_hyperparameters(saved, current, source)
     return state

@@ -76,3 +76,15 @@ def test_train_help_lists_every_recipe(capsys: pytest.CaptureFixture) -> None:
     text = capsys.readouterr().out
     for name, recipe in RECIPES.items():
         assert name in text and recipe.about in text
+
+
+def test_a_recipe_run_names_its_recipe_and_resume_asks_for_it(tmp_path: Path, capsys) -> None:
+    short = ["--steps", "200", "--eval-every", "200", "--eval-episodes", "1", "--checkpoint-every", "200"]
+    run = tmp_path / "run"
+    assert main(["train", "dqn-sim", "--out", str(run), *short, "--time-limit", "0", "--quiet"]) == 0
+    assert '"recipe": "dqn-sim"' in (run / "config.json").read_text()
+    before = (run / "metrics.jsonl").read_text()
+    assert main(["train", "--out", str(run), "--steps", "200", "--resume", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"reach train dqn-sim --out {run} --resume" in err and err.count("\n") == 1
+    assert (run / "metrics.jsonl").read_text() == before
