@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
 
+import numpy as np
 import rerun as rr
 
 
@@ -126,20 +127,28 @@ _REBUILDERS: dict[str, rr.RecordingStream] = {}
 """The stream :func:`write_series` reuses, by application id."""
 
 
+SLICE = 4096
+"""Scalars sent to rerun per call: each call's working memory stays this small, whatever
+the length of the series (a run's whole history is sent at every checkpoint)."""
+
+
 def write_series(
-    path: str | os.PathLike[str], application_id: str, series: dict[str, list[list[float]]], frames: list[str]
+    path: str | os.PathLike[str], application_id: str, series: dict[str, Any], frames: list[str]
 ) -> None:
     """Write a recording atomically: scalars on a ``step`` timeline, one column each
-    (``series``: name -> ``[steps, values]``), and PNG frames named ``step_N.png``
-    (``frames``: their paths)."""
+    (``series``: name -> ``(steps, values)``, sequences or arrays), and PNG frames named
+    ``step_N.png`` (``frames``: their paths)."""
     if application_id not in _REBUILDERS:
         _REBUILDERS[application_id] = rr.RecordingStream(application_id, batcher_config=_batching())
     rec = _REBUILDERS[application_id]
     with _atomic_rrd(path) as tmp:
         rec.save(str(tmp))  # only what is logged from here on goes to this file
         for key, (steps, values) in series.items():
-            index = rr.TimeColumn("step", sequence=[int(s) for s in steps])
-            rec.send_columns(key, indexes=[index], columns=rr.Scalars.columns(scalars=values))
+            steps, values = np.asarray(steps, np.int64), np.asarray(values, np.float64)
+            for start in range(0, len(steps), SLICE):
+                index = rr.TimeColumn("step", sequence=steps[start : start + SLICE])
+                part = rr.Scalars.columns(scalars=values[start : start + SLICE])
+                rec.send_columns(key, indexes=[index], columns=part)
         for png in frames:
             _log_frame(rec, int(Path(png).stem.split("_")[1]), Path(png).read_bytes())
         rec.flush()

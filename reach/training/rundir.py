@@ -336,18 +336,22 @@ class RunDir:
     def read_metrics(self) -> list[dict[str, Any]]:
         """Every whole metrics record with an integer ``step`` (a line cut by a kill, or one
         written by hand without its step, is skipped)."""
+        return list(self.iter_metrics())
+
+    def iter_metrics(self) -> Iterator[dict[str, Any]]:
+        """:meth:`read_metrics` one record at a time, reading the file line by line (the
+        rebuild of train.rrd at every checkpoint holds no copy of the whole file)."""
         if not self.metrics.exists():
-            return []
-        out = []
-        for line in self.metrics.read_text(encoding="utf-8").splitlines():
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            step = record.get("step") if isinstance(record, dict) else None
-            if isinstance(step, int) and not isinstance(step, bool):
-                out.append(record)
-        return out
+            return
+        with self.metrics.open(encoding="utf-8") as handle:
+            for line in handle:
+                try:
+                    record = json.loads(line)
+                except json.JSONDecodeError:
+                    continue
+                step = record.get("step") if isinstance(record, dict) else None
+                if isinstance(step, int) and not isinstance(step, bool):
+                    yield record
 
     def last_logged_step(self) -> int:
         """The newest ``step`` in metrics.jsonl, read from the file's tail (0 before any)."""
@@ -393,13 +397,21 @@ def write_recording(run: RunDir) -> None:
     """Rebuild train.rrd from metrics.jsonl and samples/: scalars on a ``step`` timeline, each
     metric sent as one column (this runs at every checkpoint over the whole file, through
     one stream per process: see :mod:`reach.recording`)."""
+    from array import array
+
+    import numpy as np
+
     from reach.recording import scalar_items, write_series
 
-    series: dict[str, list[list[float]]] = {}
-    for record in run.read_metrics():
+    # Compact columns (8 bytes a number) filled while the file streams by: the memory this
+    # takes is the data's own, freed whole, so it does not ratchet up over a long run.
+    columns: dict[str, tuple[array, array]] = {}
+    for record in run.iter_metrics():
+        step = int(record["step"])
         for key, value in scalar_items(record):
-            steps, values = series.setdefault(key, [[], []])
-            steps.append(int(record["step"]))
+            steps, values = columns.setdefault(key, (array("q"), array("d")))
+            steps.append(step)
             values.append(value)
+    series = {k: (np.frombuffer(s, np.int64), np.frombuffer(v, np.float64)) for k, (s, v) in columns.items()}
     frames = sorted(run.samples.glob("step_*.png"), key=lambda p: int(p.stem.split("_")[1]))
     write_series(run.recording, "reach-train", series, [str(p) for p in frames])
