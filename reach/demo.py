@@ -24,7 +24,7 @@ from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
 from reach.eval.report import ReportConfig, write_report
 from reach.eval.study import SYNTHETIC_EVAL, StudyConfig, run_study
-from reach.pretrained import PREFIX, resolve
+from reach.pretrained import PREFIX, available, resolve
 from reach.vision.domains import domain_names
 from reach.vision.frames import FramesConfig
 from reach.vision.frames import run as frames
@@ -78,29 +78,33 @@ def run(cfg: DemoConfig) -> None:
             transfer_domain="",
         )
     )
-    shipped = PREFIX + PRETRAINED
-    print(f"== the shipped policy {shipped} on the study's episodes")
+    shown = show_pretrained(cfg, evals)
+    print(
+        f"demo outputs in {cfg.out}/: bench_env.json, frames.png, study/ (runs, evals, report/, recordings)"
+        + (f", {shown.name}" if shown else "")
+    )
+
+
+def show_pretrained(cfg: DemoConfig, evals: list[Path]) -> Path | None:
+    """Evaluate the shipped policy on the study's episodes, record a few of its episodes and
+    write the study's report again with its rows (marked shipped); the recording's path, or
+    ``None`` (with a line saying so) when this reach ships no such policy."""
+    if PRETRAINED not in available():
+        print(f"== no pretrained policy {PREFIX}{PRETRAINED} is shipped with this reach; skipped")
+        return None
+    shipped = resolve(PREFIX + PRETRAINED)
+    print(f"== the shipped policy {PREFIX}{PRETRAINED} on the study's episodes")
     pretrained_eval = cfg.out / "study" / f"eval-pretrained-{PRETRAINED}.json"
     evaluate_run(
         EvalConfig(
-            run=resolve(shipped),
+            run=shipped,
             out=pretrained_eval,
             domains=",".join(SYNTHETIC_EVAL),
             episodes=cfg.episodes,
             seed=cfg.seed,
         )
     )
-    record_run(
-        RecordConfig(
-            run=resolve(shipped),
-            out=cfg.out / f"pretrained-{PRETRAINED}.rrd",
-            domain="sim",
-            episodes=3,
-            seed=cfg.seed,
-        )
-    )
+    recording = cfg.out / f"pretrained-{PRETRAINED}.rrd"
+    record_run(RecordConfig(run=shipped, out=recording, domain="sim", episodes=3, seed=cfg.seed))
     write_report(ReportConfig(inputs=(*evals, pretrained_eval), out=cfg.out / "study" / "report"))
-    print(
-        f"demo outputs in {cfg.out}/: bench_env.json, frames.png, study/ (runs, evals, report/, recordings), "
-        f"pretrained-{PRETRAINED}.rrd"
-    )
+    return recording

@@ -69,6 +69,7 @@ def main() -> None:
         "--eval", type=Path, required=True, help="reach eval JSON of the run's latest checkpoint"
     )
     parser.add_argument("--overrides", default="", help="options the run added to the recipe, as typed")
+    parser.add_argument("--root", type=Path, default=ROOT, help="folder of the shipped policies")
     args = parser.parse_args()
 
     run = RunDir(args.run)
@@ -96,7 +97,7 @@ def main() -> None:
     if not np.array_equal(greedy_actions(agent, env), greedy_actions(check, env)):
         sys.exit("export_pretrained: the slim checkpoint acts differently; nothing written")
 
-    out = ROOT / args.name
+    out = args.root / args.name
     if out.exists():
         shutil.rmtree(out)
     (out / "checkpoints").mkdir(parents=True)
