@@ -22,8 +22,7 @@ class EncoderConfig:
     """How observations are encoded: images by a conv or keypoint encoder, vectors by an MLP."""
 
     encoder: Literal["keypoints", "conv"] = "keypoints"
-    """Image encoder: keypoints (two conv layers and a spatial soft-argmax, each channel's
-    expected x and y) or conv (three conv layers, flattened)."""
+    """Image encoder: keypoints (conv layers, then a spatial soft-argmax) or conv (flattened)."""
     channels: tuple[int, int, int] = (16, 32, 32)
     """Widths of the three conv layers (the keypoint encoder uses the first two)."""
     input_norm: bool = False
@@ -58,12 +57,11 @@ class AgentConfig(EncoderConfig):
     """Units of the hidden layers of the heads."""
     shift_pad: int = 0
     """DrQ's random-shift augmentation of image batches by up to this many pixels (0: off)."""
+    # after the n-th update ema = (1 - w) * ema + w * online, with w = max(ema_tau, 1 / n)
     ema_tau: float = 0.0
-    """Act greedily with a Polyak average of the online weights (0: off): after the n-th
-    update ``ema = (1 - w) * ema + w * online`` with ``w = max(ema_tau, 1 / n)``."""
+    """Act greedily with a Polyak average of the online weights, this rate at least (0: off)."""
     aux_weight: float = 0.0
-    """Weight of the auxiliary localization loss (:mod:`reach.agents.aux`; images of the arm
-    tasks only; 0: off)."""
+    """Weight of the auxiliary loss locating fingertip and target (arm tasks' images; 0: off)."""
 
     def validate_shared(self, agent: str) -> None:
         """Refuse shared fields that cannot train, naming ``agent``'s flag."""

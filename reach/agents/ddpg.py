@@ -27,8 +27,7 @@ class DDPGConfig(AgentConfig):
     """DDPG hyperparameters (every one is a ``reach train --ddpg.*`` flag)."""
 
     encoder: Literal["conv", "keypoints"] = "conv"
-    """Image encoder: conv (flattened feature maps, as DrQ-v2's) or keypoints (two conv
-    layers and a spatial soft-argmax)."""
+    """Image encoder: conv (flattened, as DrQ-v2's) or keypoints (spatial soft-argmax)."""
     learning_rate: float = 3e-4
     """Adam step size of actor, critic and encoder."""
     gamma: float = 0.95

@@ -26,10 +26,10 @@ from reach.vision.augment import random_shift_hwc
 class DQNConfig(AgentConfig):
     """DQN hyperparameters (every one is a ``reach train --dqn.*`` flag)."""
 
+    # after the n-th update ema = (1 - w) * ema + w * online, with w = max(ema_tau, 1 / n);
+    # exploration and the TD targets keep using the online and target nets
     ema_tau: float = 2e-4
-    """Act greedily with a Polyak average of the online weights (0: off): after the n-th
-    update ``ema = (1 - w) * ema + w * online`` with ``w = max(ema_tau, 1 / n)``. Only the
-    greedy policy uses it; exploration and the TD targets use the online and target nets."""
+    """Act greedily with a Polyak average of the online weights, this rate at least (0: off)."""
     gradient_steps: int = 1
     """Updates each time ``train_freq`` steps have passed."""
     target_update_interval: int = 500
@@ -43,27 +43,23 @@ class DQNConfig(AgentConfig):
     max_grad_norm: float = 10.0
     """Gradient clipping (global norm)."""
     double: bool = True
-    """Double-DQN targets when Munchausen is off (``munchausen_alpha`` 0): the online net picks
-    the next action, the target net scores it."""
+    """Double-DQN targets (the online net picks, the target net scores), with munchausen_alpha 0."""
     dueling: bool = True
     """Dueling head: value plus mean-centred advantages."""
     feature_dim: int = 0
     """DrQ-v2's trunk (Linear to this size, LayerNorm, tanh) between encoder and head (0: none)."""
+    # the target adds alpha * clip(tau * log pi(a|s), clip, 0) for the action taken and
+    # bootstraps on the soft value of pi = softmax(Q_target / tau) (Vieillard et al. 2020)
     munchausen_alpha: float = 0.9
-    """Munchausen DQN (Vieillard et al. 2020; 0: off): the target adds ``alpha * clip(tau *
-    log pi(a|s), clip, 0)`` for the action taken and bootstraps on the soft value of ``pi =
-    softmax(Q_target / tau)``."""
+    """Munchausen DQN's weight on the scaled log-policy of the action taken (0: off)."""
     munchausen_tau: float = 0.03
     """Munchausen entropy temperature."""
     munchausen_clip: float = -1.0
     """Lower clip of the Munchausen term ``tau * log pi``."""
     aux_links: bool = False
-    """With ``aux_weight``: also regress each link's direction (cosine and sine of its
-    absolute angle)."""
+    """With aux_weight: also regress each link's direction (cosine and sine of its angle)."""
     pretrain_episodes: int = 0
-    """Supervised start (needs ``aux_weight``; 0: off): before the first RL step, render this
-    many episodes of random actions in the training domain and fit the encoder and the
-    auxiliary head to their labels; a tenth is held out and its error logged (``pretrain/*``)."""
+    """Supervised start: fit encoder and aux head on this many rendered rooms first (0: off)."""
     pretrain_frames: int = 15
     """Frames per pretraining episode (at most)."""
     pretrain_updates: int = 6000

@@ -30,11 +30,9 @@ class TransferConfig:
     fitted on rendered frames, and a pixel student distilled from the teacher by DAgger."""
 
     actions: Literal["discrete", "continuous"] = "discrete"
-    """Action set of the teacher and the student: Zhang et al.'s joint steps, or joint
-    changes in [-1, 1]."""
+    """Teacher's and student's actions: Zhang et al.'s joint steps, or changes in [-1, 1]."""
     teacher: str = "oracle"
-    """oracle (the scripted planner of reach.agents.teachers) or the directory of a run
-    trained on state observations with the same task and action set."""
+    """oracle (the scripted planner), or a run trained on state with the same task and actions."""
     rooms: int = 8000
     """Teacher episodes rendered for the first fit, each in a room of its own."""
     frames_per_room: int = 10
@@ -60,8 +58,7 @@ class TransferConfig:
     dagger_updates: int = 3000
     """Batches of the fit after each DAgger round, on every frame gathered so far."""
     dagger_beta: float = 0.5
-    """The chance that the teacher's action is taken at a step of the first DAgger round,
-    halved each round after."""
+    """Chance the teacher's action is taken in the first DAgger round (halved each round)."""
     action_weight: float = 1.0
     """Weight of the imitation loss against the perception losses."""
     channels: tuple[int, int] = PerceptionConfig.channels

@@ -82,10 +82,7 @@ class TrainConfig:
     steps: int = 100_000
     """Env steps in total (summed over parallel envs)."""
     time_limit: float = 0.0
-    """Wall-clock seconds this invocation may train (0: no limit), counted from the start of
-    ``reach train``: the run then stops after the step under way with a final evaluation and
-    checkpoint, as it does at --steps. The schedules still span --steps, so ``--resume`` can
-    finish the run (with a limit of its own)."""
+    """Wall-clock seconds to train, then stop as at --steps (0: no limit; --resume finishes)."""
     seed: int = 0
     """Seed of networks, exploration and env resets."""
     obs_mode: Literal["pixels", "state"] = "pixels"
@@ -93,25 +90,19 @@ class TrainConfig:
     image_size: int = 64
     """Observation size for pixels."""
     frame_stack: int = 1
-    """Pixels: the agent sees its last N frames on the channel axis (padded at an episode's
-    start with its first), as DrQ does for the torque-driven dm_control reacher, whose
-    velocities one image does not show; the replay keeps one frame per step. 1: one frame."""
+    """Pixels: the agent sees its last N frames stacked on the channel axis (1: one frame)."""
     action_repeat: int | None = None
-    """dm_control tasks: physics control steps per env step (default: the task's preset, 2).
-    An episode keeps the suite's 1,000 control steps; --steps counts env steps."""
+    """dm_control tasks: control steps per env step (default: the task's preset, 2)."""
     reward: Literal["dense", "progress", "sparse", "dmc"] | None = None
     """Reward kind (default: the task's preset; see reach.sim.task)."""
     step_cost: float | None = None
     """Arm tasks: reward subtracted on every step; default: the task's preset (0)."""
     idle_penalty: float | None = None
-    """Arm tasks: reward subtracted on a step that moves no joint (a hold, or a push against a
-    joint limit); default: the task's preset (0)."""
+    """Arm tasks: reward subtracted on a step that moves no joint; default: the preset's (0)."""
     num_envs: int = 1
     """Parallel envs; more than one runs them in worker processes so rendering overlaps learning."""
     pretrain_workers: int = 0
-    """Processes rendering the rooms of the supervised start (``--dqn.pretrain-episodes``);
-    0: one per usable core (one in a sweep trial of one CPU). The frames are the same for
-    any number."""
+    """Processes rendering the supervised start's rooms (0: one per usable core)."""
     eval_every: int = 10_000
     """Env steps between greedy evaluations on held-out seeds."""
     eval_episodes: int = 20
@@ -125,22 +116,17 @@ class TrainConfig:
     resume: bool = False
     """Continue the run in --out from checkpoints/latest.pt."""
     exact_resume: bool = False
-    """Also checkpoint the replay memory, each env's episode state and the loop's counters
-    (checkpoints/exact_N.npz), so that a resumed run continues exactly as the uninterrupted
-    run would have: same metrics, weights and evaluations. Costs disk about the size of the
-    replay memory at each checkpoint (only the newest is kept)."""
+    """Also checkpoint the replay and env states, so a resumed run continues exactly."""
     device: str = "auto"
     """auto (CUDA when present), cpu or cuda."""
     progress: bool = True
     """Show a progress bar."""
     connect: str | None = None
-    """Also stream the metrics and sample frames live to a running rerun viewer: its gRPC
-    URL (rerun+http://HOST:PORT/proxy) or a port on this machine."""
+    """Also stream live to a running rerun viewer: its port, or rerun+http://HOST:PORT/proxy."""
     quiet: bool = False
     """Print nothing but errors: no progress, no summary (files are written as usual)."""
     recipe: Suppress[str | None] = None
-    """The named recipe this configuration started from (``reach train RECIPE``), kept in
-    config.json so that ``--resume`` can say which recipe continues the run."""
+    """The named recipe this configuration started from (kept in config.json, not a flag)."""
     dqn: DQNConfig = field(default_factory=DQNConfig)
     """DQN hyperparameters."""
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
