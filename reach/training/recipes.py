@@ -117,8 +117,7 @@ RECIPES: dict[str, Recipe] = {
 
 def recipes_help() -> str:
     """The recipes as ``reach train --help`` lists them."""
-    width = max(len(name) for name in RECIPES)
-    lines = [f"  {name:<{width}}  {r.about}" for name, r in RECIPES.items()]
+    lines = [f"{name}: {r.about}" for name, r in RECIPES.items()]
     return (
         "Named recipes (reach train RECIPE --out DIR [overrides]; each is a command whose "
         "result BENCHMARKS.md records):\n" + "\n".join(lines)

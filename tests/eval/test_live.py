@@ -57,7 +57,11 @@ def test_train_and_record_stream_to_a_local_rerun_server(
         time.sleep(1.0)
     finally:
         server.send_signal(signal.SIGINT)
-        server.wait(timeout=30)
+        try:
+            server.wait(timeout=30)
+        except subprocess.TimeoutExpired:  # a viewer slow to stop: what it saved is checked below
+            server.kill()
+            server.wait(timeout=30)
     assert recorded.exists() and (run / "train.rrd").exists()  # the files are written as usual
     entities, scalars = read_recording(arrived)
     assert any(e.startswith("/scene") for e in entities), entities  # the recorded episode arrived
