@@ -2,9 +2,9 @@
 
 The convolutional encoder is chosen for CPU speed: an 8x8 stride-4 first layer (the
 Nature DQN stem) shrinks a 64x64 image to 15x15 at once, so the later layers touch 18x
-fewer positions than after a 5x5 stride-2 stem. The default widths are half of Nature's (16, 32, 32 channels
-instead of 32, 64, 64): a quarter of the multiply-adds, ample for the few shapes and
-colours of a reaching scene. Output sizes are inferred from the observation space with a
+fewer positions than after a 5x5 stride-2 stem. The default widths are half of Nature's
+(16, 32, 32 channels instead of 32, 64, 64): a quarter of the multiply-adds, ample for the
+few shapes and colours of a reaching scene. Output sizes are inferred from the observation space with a
 dummy forward pass, never hard-coded.
 """
 

@@ -270,7 +270,7 @@ def findings(evals: list[tuple[Path, dict]]) -> list[str]:
         key = (agent, str(config.get("task", "?")), str(config.get("domain", "?")))
         groups.setdefault(key, []).append(data)
     lines = []
-    if any(shipped_name(Path(data["run"])) for _, data in evals):
+    if any(agent.startswith("shipped ") for agent, _, _ in groups):
         lines += [
             "Policies marked *shipped* come with reach, trained by their recipe (`reach pretrained` "
             "names the command and the success recorded when it was shipped); every other row is "

@@ -409,7 +409,9 @@ def write_recording(run: RunDir) -> None:
     for record in run.iter_metrics():
         step = int(record["step"])
         for key, value in scalar_items(record):
-            steps, values = columns.setdefault(key, (array("q"), array("d")))
+            if key not in columns:
+                columns[key] = (array("q"), array("d"))
+            steps, values = columns[key]
             steps.append(step)
             values.append(value)
     series = {k: (np.frombuffer(s, np.int64), np.frombuffer(v, np.float64)) for k, (s, v) in columns.items()}
