@@ -1,7 +1,8 @@
 """The README's results table, generated from the eval JSONs kept under docs/results/.
 
 Each row is one recipe's recorded result: the eval JSON of every training seed, the domain
-it was scored on, the mean over seeds and the worst seed beside it. tests/test_docs.py
+it was scored on, the evaluation seed (whose episodes every seed is scored on), the mean
+over seeds and the worst seed beside it. tests/test_docs.py
 fails when README.md's table and this script's output disagree.
 
     python scripts/results_table.py            # print the table
@@ -38,10 +39,21 @@ R = "docs/results"
 WIDE = f"{R}/randomized/eval_randomized_wide_128_pretrain7000_inorm_s[0-9]_2026-12-17.json"
 MODULAR = f"{R}/transfer/eval_transfer_broad_s*_modular_2026-12-20.json"
 STUDENT = f"{R}/transfer/eval_transfer_broad_s*_student_2026-12-20.json"
+
+
+def held_out(recipe: str) -> str:
+    """Glob of a recipe's runs scored on ``reach eval --seed 100``, whose episodes no setting
+    was chosen on."""
+    return f"{R}/{recipe}/eval_*{recipe}_s[0-9]_seed100_*.json"
+
+
 ROWS = (
     Row("dqn-sim", f"{R}/dqn-sim/eval_dqn_kp_sim_aux10_tf8_ema_amd_s*.json", "sim"),
+    Row("dqn-sim", held_out("dqn-sim"), "sim"),
     Row("dqn-synthetic", f"{R}/dqn-synthetic/eval_dqn_kp_synthetic_tf8_ema_560k_amd_s*.json", "synthetic"),
+    Row("dqn-synthetic", held_out("dqn-synthetic"), "synthetic"),
     Row("ddpg-sim", f"{R}/ddpg-sim/eval_ddpg_sim_40min_kp_aux10_amd_s*.json", "sim"),
+    Row("ddpg-sim", held_out("ddpg-sim"), "sim"),
     Row(
         "ddpg-reacher-easy",
         f"{R}/ddpg-reacher-easy/eval_ddpg_dmc_reacher_easy_84_fs3_ar4_s*.json",
@@ -65,22 +77,26 @@ def _fmt(value: float, metric: str, digits: int = 0) -> str:
 
 
 def row_cells(row: Row) -> list[str]:
-    """One table row: recipe, policy, domain, what is scored, seeds, mean, worst, per seed."""
+    """One table row: recipe, policy, domain, what is scored, evaluation seed, training seeds,
+    mean, worst, per seed."""
     files = sorted(ROOT.glob(row.pattern))
     if not files:
         raise FileNotFoundError(f"no eval JSON matches {row.pattern}")
     evals = [json.loads(f.read_text()) for f in files]
     for f, e in zip(files, evals, strict=True):
-        if e.get("policy") != row.policy:
+        # Evals of an RL run name its policy "greedy"; older ones left the key out.
+        if (e.get("policy") or "greedy") != (row.policy or "greedy"):
             raise ValueError(f"{f}: policy {e.get('policy')!r}, the row expects {row.policy!r}")
     values = [_value(e["domains"][row.domain], row.metric) for e in evals]
     episodes = {e["episodes"] for e in evals}
+    eval_seeds = sorted({e["seed"] for e in evals})
     mean = sum(values) / len(values)
     what = "greedy success" if row.metric == "success_rate" else "episode return (0-1000)"
     return [
         f"`{row.recipe}`" + (f" ({row.policy})" if row.policy else ""),
         f"`{row.domain}`",
         f"{what}, {'/'.join(str(n) for n in sorted(episodes))} episodes a seed",
+        "/".join(str(s) for s in eval_seeds),
         str(len(values)),
         f"**{_fmt(mean, row.metric, 1)}**",
         _fmt(min(values), row.metric),
@@ -90,7 +106,7 @@ def row_cells(row: Row) -> list[str]:
 
 def table() -> str:
     """The markdown table of every row."""
-    head = ["recipe", "scored on", "figure", "seeds", "mean", "worst seed", "per seed"]
+    head = ["recipe", "scored on", "figure", "eval seed", "seeds", "mean", "worst seed", "per seed"]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     lines += ["| " + " | ".join(row_cells(row)) + " |" for row in ROWS]
     return "\n".join(lines)
