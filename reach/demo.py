@@ -4,7 +4,7 @@
 2. a frame grid of every domain;
 3. the short version of ``reach study``: DQN on synthetic and on randomized images,
    evaluated on the same episode seeds across domains, the report and recordings;
-4. a policy shipped with the package (``pretrained:dqn-sim``) evaluated on the same
+4. a policy shipped with the package (``pretrained:dqn-synthetic``) evaluated on the same
    episodes and recorded, so the report shows a policy that reaches beside the short runs.
 
 The study's training runs are far too short for good policies: they show the pipeline,
@@ -29,7 +29,7 @@ from reach.vision.domains import domain_names
 from reach.vision.frames import FramesConfig
 from reach.vision.frames import run as frames
 
-PRETRAINED = "dqn-sim"
+PRETRAINED = "dqn-synthetic"
 """The shipped policy the demo evaluates and records."""
 
 
@@ -105,6 +105,7 @@ def show_pretrained(cfg: DemoConfig, evals: list[Path]) -> Path | None:
         )
     )
     recording = cfg.out / f"pretrained-{PRETRAINED}.rrd"
-    record_run(RecordConfig(run=shipped, out=recording, domain="sim", episodes=3, seed=cfg.seed))
+    domain = available()[PRETRAINED].meta["recorded"]["domain"]  # the one it was trained on
+    record_run(RecordConfig(run=shipped, out=recording, domain=domain, episodes=3, seed=cfg.seed))
     write_report(ReportConfig(inputs=(*evals, pretrained_eval), out=cfg.out / "study" / "report"))
     return recording

@@ -54,6 +54,7 @@ def test_a_run_exported_loads_by_name_acts_the_same_and_is_marked_shipped(
     assert main(["report", str(tmp_path / "shipped.json"), "--out", str(tmp_path / "report")]) == 0
     report = (tmp_path / "report" / "report.md").read_text()
     assert "shipped pretrained:tiny" in report and "*shipped*" in report
+    assert "`reach record pretrained:tiny --domain sim --episode-seeds " in report  # worst episodes
 
 
 def test_an_unknown_pretrained_name_is_refused_in_one_line(

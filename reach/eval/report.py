@@ -467,6 +467,8 @@ def worst_episodes(evals: list[tuple[Path, dict]]) -> list[dict[str, Any]]:
     """Per eval and domain, the failed episodes that ended furthest from the target."""
     out = []
     for _, ev in evals:
+        shipped = shipped_name(Path(ev["run"]))
+        run = f"pretrained:{shipped}" if shipped else ev["run"]  # the name a user can type
         for name, entry in ev["domains"].items():
             failed = sorted(
                 (r for r in entry["per_episode"] if not r["success"]), key=lambda r: -r["final_distance"]
@@ -474,11 +476,11 @@ def worst_episodes(evals: list[tuple[Path, dict]]) -> list[dict[str, Any]]:
             for r in failed[:WORST]:
                 out.append(
                     {
-                        "run": ev["run"],
+                        "run": run,
                         "domain": name,
                         "episode_seed": r["episode_seed"],
                         "final_distance": r["final_distance"],
-                        "record": f"reach record {ev['run']} --domain {name} "
+                        "record": f"reach record {run} --domain {name} "
                         f"--episode-seeds {r['episode_seed']} --out worst-{r['episode_seed']}.rrd",
                     }
                 )
