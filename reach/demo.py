@@ -24,7 +24,7 @@ from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
 from reach.eval.report import ReportConfig, write_report
 from reach.eval.study import SYNTHETIC_EVAL, StudyConfig, run_study
-from reach.pretrained import PREFIX, available, resolve
+from reach.pretrained import PREFIX, available
 from reach.vision.domains import domain_names
 from reach.vision.frames import FramesConfig
 from reach.vision.frames import run as frames
@@ -89,15 +89,15 @@ def show_pretrained(cfg: DemoConfig, evals: list[Path]) -> Path | None:
     """Evaluate the shipped policy on the study's episodes, record a few of its episodes and
     write the study's report again with its rows (marked shipped); the recording's path, or
     ``None`` (with a line saying so) when this reach ships no such policy."""
-    if PRETRAINED not in available():
+    shipped = available().get(PRETRAINED)
+    if shipped is None:
         print(f"== no pretrained policy {PREFIX}{PRETRAINED} is shipped with this reach; skipped")
         return None
-    shipped = resolve(PREFIX + PRETRAINED)
     print(f"== the shipped policy {PREFIX}{PRETRAINED} on the study's episodes")
     pretrained_eval = cfg.out / "study" / f"eval-pretrained-{PRETRAINED}.json"
     evaluate_run(
         EvalConfig(
-            run=shipped,
+            run=shipped.path,
             out=pretrained_eval,
             domains=",".join(SYNTHETIC_EVAL),
             episodes=cfg.episodes,
@@ -105,7 +105,7 @@ def show_pretrained(cfg: DemoConfig, evals: list[Path]) -> Path | None:
         )
     )
     recording = cfg.out / f"pretrained-{PRETRAINED}.rrd"
-    domain = available()[PRETRAINED].meta["recorded"]["domain"]  # the one it was trained on
-    record_run(RecordConfig(run=shipped, out=recording, domain=domain, episodes=3, seed=cfg.seed))
+    domain = shipped.meta["recorded"]["domain"]  # the one it was trained on
+    record_run(RecordConfig(run=shipped.path, out=recording, domain=domain, episodes=3, seed=cfg.seed))
     write_report(ReportConfig(inputs=(*evals, pretrained_eval), out=cfg.out / "study" / "report"))
     return recording

@@ -73,6 +73,7 @@ def test_a_shipped_policy_scores_as_recorded(name: str, tmp_path: Path) -> None:
     99% binomial interval of the recorded rate for that many episodes."""
     shipped = SHIPPED[name]
     rec = shipped.meta["recorded"]
+    assert shipped.size_bytes < 3e6
     assert sum(p.size_bytes for p in SHIPPED.values()) < 6e6  # a few MB for all of them together
     assert load_checkpoint(shipped.path / "checkpoints" / "latest.pt")["step"] == shipped.meta["step"]
     data = _eval(PREFIX + name, tmp_path / "eval.json", rec["seed"] + 1, EPISODES, rec["domain"])

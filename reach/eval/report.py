@@ -182,15 +182,15 @@ def _row_label(data: dict[str, Any]) -> str:
     agent = _agent_label(config, data)
     label = f"{agent} on {config.get('domain', '?')} (seed {config.get('seed', '?')}{step})"
     shipped = shipped_name(Path(data["run"]))
-    return f"shipped pretrained:{shipped}: {label}" if shipped else label
+    return f"shipped {shipped}: {label}" if shipped else label
 
 
 def shipped_name(run: Path) -> str | None:
-    """The name of the pretrained policy ``run`` is the folder of, if it is one."""
-    from reach.pretrained import ROOT
+    """``pretrained:NAME`` when ``run`` is the folder of a shipped policy, else ``None``."""
+    from reach.pretrained import PREFIX, ROOT
 
     try:
-        return run.resolve().relative_to(ROOT).parts[0]
+        return PREFIX + run.resolve().relative_to(ROOT).parts[0]
     except (ValueError, IndexError):
         return None
 
@@ -266,7 +266,7 @@ def findings(evals: list[tuple[Path, dict]]) -> list[str]:
         config = _run_config(Path(data["run"])) or {}
         agent = _agent_label(config, data)
         shipped = shipped_name(Path(data["run"]))
-        agent = f"shipped pretrained:{shipped} ({agent})" if shipped else agent
+        agent = f"shipped {shipped} ({agent})" if shipped else agent
         key = (agent, str(config.get("task", "?")), str(config.get("domain", "?")))
         groups.setdefault(key, []).append(data)
     lines = []
@@ -467,8 +467,7 @@ def worst_episodes(evals: list[tuple[Path, dict]]) -> list[dict[str, Any]]:
     """Per eval and domain, the failed episodes that ended furthest from the target."""
     out = []
     for _, ev in evals:
-        shipped = shipped_name(Path(ev["run"]))
-        run = f"pretrained:{shipped}" if shipped else ev["run"]  # the name a user can type
+        run = shipped_name(Path(ev["run"])) or ev["run"]  # the name a user can type
         for name, entry in ev["domains"].items():
             failed = sorted(
                 (r for r in entry["per_episode"] if not r["success"]), key=lambda r: -r["final_distance"]
