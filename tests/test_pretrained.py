@@ -51,6 +51,13 @@ def test_a_run_exported_loads_by_name_acts_the_same_and_is_marked_shipped(
 
     again = _eval("pretrained:tiny", tmp_path / "shipped.json", seed=3, episodes=6)
     assert again["domains"]["sim"]["per_episode"] == scored["domains"]["sim"]["per_episode"]
+    # the JSON names the policy, not this install's folder, and the name reads back
+    assert (again["run"], again["checkpoint"]) == ("pretrained:tiny", "pretrained:tiny/checkpoints/latest.pt")
+    assert load_checkpoint(resolve(again["checkpoint"]))["step"] == again["checkpoint_step"]
+    elsewhere = dict(again, run="pretrained:other", checkpoint="pretrained:other/checkpoints/latest.pt")
+    (tmp_path / "elsewhere.json").write_text(json.dumps(elsewhere))  # shipped by another install
+    assert main(["report", str(tmp_path / "elsewhere.json"), "--out", str(tmp_path / "r2")]) == 0
+    assert "shipped pretrained:other" in (tmp_path / "r2" / "report.md").read_text()
     assert main(["report", str(tmp_path / "shipped.json"), "--out", str(tmp_path / "report")]) == 0
     report = (tmp_path / "report" / "report.md").read_text()
     assert "shipped pretrained:tiny" in report and "*shipped*" in report

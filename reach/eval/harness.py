@@ -25,6 +25,7 @@ from reach.eval.rollout import arm_record, rollout
 from reach.eval.stats import mean_interval, paired_records, wilson_interval
 from reach.io import atomic_write_json
 from reach.lifetime import RunStoppedError, WorkerError
+from reach.pretrained import portable
 from reach.progress import abandon, progress_bar
 from reach.training.checkpoint import CheckpointError, load_checkpoint
 from reach.training.config import env_kwargs_from
@@ -228,8 +229,8 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     for (domain, _), records in zip(units, results, strict=True):
         per_domain[domain].extend(records)
     out = {
-        "run": str(cfg.run),
-        "checkpoint": str(checkpoint),
+        "run": portable(cfg.run),  # pretrained:NAME for a shipped policy, on any install
+        "checkpoint": portable(checkpoint),
         "checkpoint_step": int(state["step"]),
         "policy": policy,
         "seed": cfg.seed,

@@ -23,6 +23,7 @@ import tyro
 
 from reach.eval.stats import mean_interval
 from reach.io import atomic_write_bytes, atomic_write_text
+from reach.pretrained import resolve, shipped_name
 from reach.training.rundir import RunDir
 from reach.vision.unseen import UNSEEN
 
@@ -72,6 +73,15 @@ def _run_config(run: Path) -> dict[str, Any] | None:
     return RunDir(run).read_config() if RunDir(run).config.is_file() else None
 
 
+def run_folder(data: dict[str, Any]) -> Path:
+    """The run directory an eval JSON names; a ``pretrained:NAME`` that this install does not
+    ship names no folder here (its config and curve are then left out)."""
+    try:
+        return resolve(data["run"])
+    except ValueError:
+        return Path(data["run"])
+
+
 def _metrics(run: Path) -> list[dict[str, Any]]:
     return RunDir(run).read_metrics()
 
@@ -98,7 +108,7 @@ def collect(inputs: tuple[Path, ...]) -> tuple[list[tuple[Path, dict]], list[tup
         else:
             raise FileNotFoundError(f"input not found or not a run directory / .json file: {path}")
     for _, data in evals:  # an eval's run contributes its learning curve too
-        run = Path(data["run"])
+        run = run_folder(data)
         if run.is_dir() and all(run.resolve() != r.resolve() for r, _ in runs):
             config = _run_config(run)
             if config is not None:
@@ -110,7 +120,7 @@ def seed_groups(evals: list[tuple[Path, dict]]) -> dict[tuple[str, str, str], di
     """Success rates by (agent, task, training domain), then evaluation domain, then seed."""
     groups: dict[tuple[str, str, str], dict[str, dict[int, float]]] = {}
     for _, data in evals:
-        config = _run_config(Path(data["run"])) or {}
+        config = _run_config(run_folder(data)) or {}
         key = (_agent_label(config, data), str(config.get("task", "?")), str(config.get("domain", "?")))
         seed = int(config.get("seed", -1))
         for domain, entry in data["domains"].items():
@@ -176,23 +186,13 @@ def _agent_label(config: dict[str, Any], data: dict[str, Any]) -> str:
 
 
 def _row_label(data: dict[str, Any]) -> str:
-    config = _run_config(Path(data["run"])) or {}
+    config = _run_config(run_folder(data)) or {}
     # an eval JSON may predate checkpoint_step
     step = f", step {data['checkpoint_step']:,}" if "checkpoint_step" in data else ""
     agent = _agent_label(config, data)
     label = f"{agent} on {config.get('domain', '?')} (seed {config.get('seed', '?')}{step})"
-    shipped = shipped_name(Path(data["run"]))
+    shipped = shipped_name(data["run"])
     return f"shipped {shipped}: {label}" if shipped else label
-
-
-def shipped_name(run: Path) -> str | None:
-    """``pretrained:NAME`` when ``run`` is the folder of a shipped policy, else ``None``."""
-    from reach.pretrained import PREFIX, ROOT
-
-    try:
-        return PREFIX + run.resolve().relative_to(ROOT).parts[0]
-    except (ValueError, IndexError):
-        return None
 
 
 def _table_section(title: str, note: str, heads: list[str], columns: list[str]) -> list[str]:
@@ -263,9 +263,9 @@ def findings(evals: list[tuple[Path, dict]]) -> list[str]:
     change to each other evaluation domain, and what readings of the joints recover."""
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for _, data in evals:
-        config = _run_config(Path(data["run"])) or {}
+        config = _run_config(run_folder(data)) or {}
         agent = _agent_label(config, data)
-        shipped = shipped_name(Path(data["run"]))
+        shipped = shipped_name(data["run"])
         agent = f"shipped {shipped} ({agent})" if shipped else agent
         key = (agent, str(config.get("task", "?")), str(config.get("domain", "?")))
         groups.setdefault(key, []).append(data)
@@ -313,7 +313,7 @@ def paired_table(evals: list[tuple[Path, dict]]) -> list[str]:
     paired success difference (other domain minus training domain) in each column."""
     rows, columns = [], []
     for path, data in evals:
-        trained = str((_run_config(Path(data["run"])) or {}).get("domain", "?"))
+        trained = str((_run_config(run_folder(data)) or {}).get("domain", "?"))
         cells = {}
         for dom in data["domains"]:
             diff = None if dom == trained else _difference(data, dom, trained)
@@ -449,7 +449,7 @@ def figures(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]]) -> di
     if evals:
         from reach.vision.frames import FramesConfig, observation_grid
 
-        task = (_run_config(Path(evals[0][1]["run"])) or {}).get("task", "reach-3dof")
+        task = (_run_config(run_folder(evals[0][1])) or {}).get("task", "reach-3dof")
         domains = ",".join(dict.fromkeys(d for _, ev in evals for d in ev["domains"]))
         seed = int(evals[0][1]["seed"])
         grid = observation_grid(
@@ -467,7 +467,7 @@ def worst_episodes(evals: list[tuple[Path, dict]]) -> list[dict[str, Any]]:
     """Per eval and domain, the failed episodes that ended furthest from the target."""
     out = []
     for _, ev in evals:
-        run = shipped_name(Path(ev["run"])) or ev["run"]  # the name a user can type
+        run = shipped_name(ev["run"]) or ev["run"]  # the name a user can type
         for name, entry in ev["domains"].items():
             failed = sorted(
                 (r for r in entry["per_episode"] if not r["success"]), key=lambda r: -r["final_distance"]

@@ -34,6 +34,7 @@ from reach.agents.transfer import POLICIES, TransferConfig
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
 from reach.eval.report import ReportConfig, read_eval, worst_episodes, write_report
+from reach.pretrained import resolve
 from reach.training.checkpoint import CheckpointError
 from reach.training.config import TrainConfig
 from reach.training.loop import train
@@ -183,7 +184,7 @@ def run_study(cfg: StudyConfig) -> list[Path]:
         if worst:
             record_run(
                 RecordConfig(
-                    run=Path(data["run"]),
+                    run=resolve(data["run"]),
                     out=path.with_name(path.stem + "-worst-realistic.rrd"),
                     domain="realistic",
                     episode_seeds=tuple(w["episode_seed"] for w in worst),

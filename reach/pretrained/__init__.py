@@ -45,17 +45,38 @@ def available() -> dict[str, Pretrained]:
 
 
 def resolve(path: Path | str) -> Path:
-    """The folder of ``pretrained:NAME``; any other path unchanged. An unknown name is
-    refused, listing the shipped ones."""
+    """The folder of ``pretrained:NAME`` (or a file in it, ``pretrained:NAME/checkpoints/...``);
+    any other path unchanged. An unknown name is refused, listing the shipped ones."""
     text = str(path)
     if not text.startswith(PREFIX):
         return Path(path)
-    name = text[len(PREFIX) :]
+    name, _, rest = text[len(PREFIX) :].partition("/")
     shipped = available()
     if name not in shipped:
         names = ", ".join(PREFIX + n for n in shipped) or "none"
-        raise ValueError(f"unknown pretrained policy {text!r}; shipped: {names}")
-    return shipped[name].path
+        raise ValueError(f"unknown pretrained policy {PREFIX + name!r}; shipped: {names}")
+    return shipped[name].path / rest if rest else shipped[name].path
+
+
+def portable(path: Path | str) -> str:
+    """``path`` as an eval JSON stores it: ``pretrained:NAME[/rest]`` for a shipped policy's
+    folder or a file in it, so the JSON names the policy on any install; else the path as
+    given."""
+    text = str(path)
+    if text.startswith(PREFIX):
+        return text
+    try:
+        parts = Path(path).resolve().relative_to(ROOT).parts
+    except ValueError:
+        return text
+    return PREFIX + "/".join(parts) if parts else text
+
+
+def shipped_name(path: Path | str) -> str | None:
+    """``pretrained:NAME`` when ``path`` names a shipped policy (as ``pretrained:NAME`` or as
+    its folder under this install), else ``None``."""
+    text = portable(path)
+    return text.partition("/")[0] if text.startswith(PREFIX) else None
 
 
 @dataclass(frozen=True)
