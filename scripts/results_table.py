@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,10 +77,16 @@ def _fmt(value: float, metric: str, digits: int = 0) -> str:
     return f"{value:.{digits}f}%" if metric == "success_rate" else f"{value:.{digits}f}"
 
 
+def _by_training_seed(path: Path) -> tuple[int, str]:
+    """Files in the order of the training seed their name carries (``_sN_`` or ``_sN.``)."""
+    found = re.search(r"_s(\d+)[_.]", path.name)
+    return (int(found.group(1)) if found else -1, path.name)
+
+
 def row_cells(row: Row) -> list[str]:
     """One table row: recipe, policy, domain, what is scored, evaluation seed, training seeds,
-    mean, worst, per seed."""
-    files = sorted(ROOT.glob(row.pattern))
+    mean, worst, per seed in training-seed order."""
+    files = sorted(ROOT.glob(row.pattern), key=_by_training_seed)
     if not files:
         raise FileNotFoundError(f"no eval JSON matches {row.pattern}")
     evals = [json.loads(f.read_text()) for f in files]
