@@ -82,6 +82,11 @@ def run_folder(data: dict[str, Any]) -> Path:
         return Path(data["run"])
 
 
+def _eval_config(data: dict[str, Any]) -> dict[str, Any]:
+    """The config of the run an eval JSON names; empty when that run is not here."""
+    return _run_config(run_folder(data)) or {}
+
+
 def _metrics(run: Path) -> list[dict[str, Any]]:
     return RunDir(run).read_metrics()
 
@@ -120,7 +125,7 @@ def seed_groups(evals: list[tuple[Path, dict]]) -> dict[tuple[str, str, str], di
     """Success rates by (agent, task, training domain), then evaluation domain, then seed."""
     groups: dict[tuple[str, str, str], dict[str, dict[int, float]]] = {}
     for _, data in evals:
-        config = _run_config(run_folder(data)) or {}
+        config = _eval_config(data)
         key = (_agent_label(config, data), str(config.get("task", "?")), str(config.get("domain", "?")))
         seed = int(config.get("seed", -1))
         for domain, entry in data["domains"].items():
@@ -186,7 +191,7 @@ def _agent_label(config: dict[str, Any], data: dict[str, Any]) -> str:
 
 
 def _row_label(data: dict[str, Any]) -> str:
-    config = _run_config(run_folder(data)) or {}
+    config = _eval_config(data)
     # an eval JSON may predate checkpoint_step
     step = f", step {data['checkpoint_step']:,}" if "checkpoint_step" in data else ""
     agent = _agent_label(config, data)
@@ -263,7 +268,7 @@ def findings(evals: list[tuple[Path, dict]]) -> list[str]:
     change to each other evaluation domain, and what readings of the joints recover."""
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for _, data in evals:
-        config = _run_config(run_folder(data)) or {}
+        config = _eval_config(data)
         agent = _agent_label(config, data)
         shipped = shipped_name(data["run"])
         agent = f"shipped {shipped} ({agent})" if shipped else agent
@@ -313,7 +318,7 @@ def paired_table(evals: list[tuple[Path, dict]]) -> list[str]:
     paired success difference (other domain minus training domain) in each column."""
     rows, columns = [], []
     for path, data in evals:
-        trained = str((_run_config(run_folder(data)) or {}).get("domain", "?"))
+        trained = str(_eval_config(data).get("domain", "?"))
         cells = {}
         for dom in data["domains"]:
             diff = None if dom == trained else _difference(data, dom, trained)
@@ -449,7 +454,7 @@ def figures(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]]) -> di
     if evals:
         from reach.vision.frames import FramesConfig, observation_grid
 
-        task = (_run_config(run_folder(evals[0][1])) or {}).get("task", "reach-3dof")
+        task = _eval_config(evals[0][1]).get("task", "reach-3dof")
         domains = ",".join(dict.fromkeys(d for _, ev in evals for d in ev["domains"]))
         seed = int(evals[0][1]["seed"])
         grid = observation_grid(
