@@ -10,6 +10,7 @@ evaluation domain; the worst episodes with the command that records them.
 from __future__ import annotations
 
 import base64
+import copy
 import html
 import io
 import json
@@ -70,7 +71,27 @@ def _check_eval(path: Path, data: dict[str, Any]) -> None:
 
 
 def _run_config(run: Path) -> dict[str, Any] | None:
-    return RunDir(run).read_config() if RunDir(run).config.is_file() else None
+    """The run's migrated config.json, or None when the folder holds none.
+
+    One report asks for the same run's config from several tables; the cache key includes
+    the file's modification time and size, so a rewritten config.json is read afresh.
+    """
+    path = RunDir(run).config
+    try:
+        stat = path.stat()
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    if not path.is_file():
+        return None
+    key = (str(run.absolute()), stat.st_mtime_ns, stat.st_size)
+    if key not in _CONFIGS:
+        if len(_CONFIGS) >= 256:
+            _CONFIGS.clear()
+        _CONFIGS[key] = RunDir(run).read_config()
+    return copy.deepcopy(_CONFIGS[key])
+
+
+_CONFIGS: dict[tuple[str, int, int], dict[str, Any]] = {}
 
 
 def run_folder(data: dict[str, Any]) -> Path:

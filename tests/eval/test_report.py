@@ -104,3 +104,25 @@ def test_report_of_a_sweep_folder_aggregates_seeds(run_dir: Path, tmp_path: Path
         empty.mkdir()
         (empty / "sweep.json").write_text("{}")
         write_report(ReportConfig(inputs=(empty,), out=tmp_path / "r2"))
+
+
+def test_run_config_is_read_once_and_afresh_when_rewritten(
+    run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from reach.eval import report
+    from reach.training.rundir import RunDir
+
+    run = tmp_path / "run"
+    run.mkdir()
+    config = json.loads((run_dir / "config.json").read_text())
+    (run / "config.json").write_text(json.dumps(config))
+    reads = []
+    original = RunDir.read_config
+    monkeypatch.setattr(RunDir, "read_config", lambda self: reads.append(self.root) or original(self))
+    first = report._run_config(run)
+    first["seed"] = 99  # a caller's change stays out of the cache
+    assert report._run_config(run)["seed"] == config["seed"]
+    assert len(reads) == 1
+    (run / "config.json").write_text(json.dumps({**config, "seed": 12345}))
+    assert report._run_config(run)["seed"] == 12345 and len(reads) == 2
+    assert report._run_config(tmp_path / "absent") is None
