@@ -15,6 +15,7 @@ import html
 import io
 import json
 import re
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -74,16 +75,17 @@ def _run_config(run: Path) -> dict[str, Any] | None:
     """The run's migrated config.json, or None when the folder holds none.
 
     One report asks for the same run's config from several tables; the cache key includes
-    the file's modification time and size, so a rewritten config.json is read afresh.
+    the file's inode, modification time and size, so a config.json rewritten in place or
+    replaced atomically (a new inode) is read afresh.
     """
     path = RunDir(run).config
     try:
-        stat = path.stat()
+        info = path.stat()
     except (FileNotFoundError, NotADirectoryError):
         return None
-    if not path.is_file():
+    if not stat.S_ISREG(info.st_mode):
         return None
-    key = (str(run.absolute()), stat.st_mtime_ns, stat.st_size)
+    key = (str(path.absolute()), info.st_ino, info.st_mtime_ns, info.st_size)
     if key not in _CONFIGS:
         if len(_CONFIGS) >= 256:
             _CONFIGS.clear()
@@ -91,7 +93,7 @@ def _run_config(run: Path) -> dict[str, Any] | None:
     return copy.deepcopy(_CONFIGS[key])
 
 
-_CONFIGS: dict[tuple[str, int, int], dict[str, Any]] = {}
+_CONFIGS: dict[tuple[str, int, int, int], dict[str, Any]] = {}
 
 
 def run_folder(data: dict[str, Any]) -> Path:

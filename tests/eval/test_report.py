@@ -125,4 +125,6 @@ def test_run_config_is_read_once_and_afresh_when_rewritten(
     assert len(reads) == 1
     (run / "config.json").write_text(json.dumps({**config, "seed": 12345}))
     assert report._run_config(run)["seed"] == 12345 and len(reads) == 2
+    RunDir(run).write_config({**config, "seed": 54321})  # same size, replaced atomically
+    assert report._run_config(run)["seed"] == 54321 and len(reads) == 3
     assert report._run_config(tmp_path / "absent") is None
