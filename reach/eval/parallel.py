@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
-import queue
 import signal
 import time
 from collections.abc import Callable
@@ -144,7 +143,7 @@ def run_in_workers(
 
         fn = run_chunk
     context = mp.get_context("spawn")
-    started = context.Queue()
+    started = context.SimpleQueue()  # written at once, so an announced unit is never lost
     running: dict[int, tuple[int, float]] = {}
     procs: dict[int, Any] = {}
     workers = min(workers, len(units))  # no more processes than units
@@ -156,11 +155,12 @@ def run_in_workers(
         while futures:
             done, _ = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
             procs.update(getattr(pool, "_processes", None) or {})
-            while True:
-                try:
-                    index, pid = started.get_nowait()
-                except queue.Empty:
-                    break
+            # Seen here, not only through the pool: a worker killed inside the pool's own
+            # queues can leave its manager waiting, and the death read as a stall. Read
+            # before the queue, so that all a dead worker announced is in it.
+            dead = any(process.exitcode is not None for process in procs.values())
+            while not started.empty():  # the only reader, so a non-empty queue has a message
+                index, pid = started.get()
                 running[index] = (pid, time.monotonic())
                 last_event = time.monotonic()
             for future in done:
@@ -172,6 +172,8 @@ def run_in_workers(
                 running.pop(index, None)
                 finished(index, records)
                 last_event = time.monotonic()
+            if dead:
+                raise WorkerError(_died(units, running, procs))
             now = time.monotonic()
             for index, (pid, since) in running.items():
                 if now - since > timeout:
