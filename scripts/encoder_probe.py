@@ -82,7 +82,8 @@ def errors(predicted: torch.Tensor, labels: torch.Tensor) -> np.ndarray:
 
 def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) -> None:
     """Print the held-out error of a run's auxiliary localization head."""
-    from reach.eval.harness import agent_for, load_run
+    from reach.eval.harness import load_run
+    from reach.eval.policy import load_agent
     from reach.sim import make_env
     from reach.training.config import EVAL_SEED_BASE, env_kwargs_from
     from reach.training.rundir import RunDir
@@ -90,7 +91,7 @@ def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) ->
     ck = checkpoint or RunDir(run).latest
     config, state = load_run(run, ck)  # refuses a folder that is not a run, or a bad config
     env = make_env(config["task"], **env_kwargs_from(config, domain))
-    agent = agent_for(str(run), str(ck), config, env)
+    agent = load_agent(str(run), str(ck), config, env)
     env.close()
     if agent.q.aux is None:  # localize would refuse too; this names the run
         raise SystemExit(f"{run} was trained without the auxiliary loss (dqn.aux_weight 0): no head to score")

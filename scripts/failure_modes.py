@@ -11,21 +11,25 @@ Runs the latest (or the given) checkpoint greedily in the run's training domain 
 - ``two-cycle``: two actions alternating (back and forth between two poses);
 - ``other``: anything else.
 
-For continuous actions an action is told apart by its signs per joint.
+For continuous actions an action is told apart by its signs per joint. It also counts the
+episodes whose target lies round the base the short way blocked by the first joint's limit
+(turning the base by the bearing from the fingertip to the target would leave its range),
+and the failures among them.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 import reach  # noqa: F401  (registers the envs)
-from reach.eval.harness import agent_for, episode_seeds
+from reach.eval.harness import episode_seeds, load_run
+from reach.eval.policy import load_agent
 from reach.sim import make_env
+from reach.sim import task as T
 from reach.training.config import env_kwargs_from
 
 
@@ -40,6 +44,16 @@ def classify(actions: list[object], angles: list[np.ndarray]) -> str:
     return "other"
 
 
+def short_way_blocked(start: np.ndarray, target: np.ndarray, cfg: T.ArmTaskConfig) -> bool:
+    """Whether turning the first joint by the fingertip-to-target bearing, the short way
+    round, would leave the joint's range (so the arm must go the long way round)."""
+    tip = T.planar_chain(start, cfg.link_lengths)[-1]
+    turn = np.arctan2(target[1], target[0]) - np.arctan2(tip[1], tip[0])
+    turn = (turn + np.pi) % (2 * np.pi) - np.pi
+    low, high = cfg.joint_limits[0]
+    return not low <= start[0] + turn <= high
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path)
@@ -47,14 +61,17 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    config = json.loads((args.run / "config.json").read_text(encoding="utf-8"))
-    env = make_env(config["task"], **env_kwargs_from(config, config["domain"]))
     checkpoint = args.checkpoint or args.run / "checkpoints" / "latest.pt"
-    agent = agent_for(str(args.run), str(checkpoint), config, env)
+    config, _ = load_run(args.run, checkpoint)
+    env = make_env(config["task"], **env_kwargs_from(config, config["domain"]))
+    agent = load_agent(str(args.run), str(checkpoint), config, env)
+    task = env.unwrapped.cfg
     modes: Counter[str] = Counter()
-    near = 0
+    near, blocked, blocked_failed = 0, 0, 0
     for episode_seed in episode_seeds(args.seed, args.episodes):
         obs, info = env.reset(seed=episode_seed)
+        hard = short_way_blocked(info["joint_angles"], env.unwrapped.physics.target_xy(), task)
+        blocked += hard
         actions, angles, closest, done = [], [], np.inf, False
         while not done:
             action = agent.act(obs[None], eval_mode=True)[0]
@@ -65,12 +82,17 @@ def main() -> None:
             done = terminated or truncated
         if not info["success"]:
             modes[classify(actions, angles)] += 1
-            near += closest < 2 * env.unwrapped.cfg.success_radius
+            near += closest < 2 * task.success_radius
+            blocked_failed += hard
     failed = sum(modes.values())
     print(f"{args.run}: {args.episodes - failed} of {args.episodes} reached the target")
     for mode, count in modes.most_common():
         print(f"  {mode}: {count}")
     print(f"  failures that came within twice the success radius: {near} of {failed}")
+    print(
+        f"  episodes with the short way round blocked: {blocked}, of which {blocked_failed} failed; "
+        f"the others: {args.episodes - blocked}, of which {failed - blocked_failed} failed"
+    )
 
 
 if __name__ == "__main__":
