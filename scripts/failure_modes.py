@@ -1,6 +1,7 @@
 """How a trained run's greedy policy fails on reach-3dof (figures in BENCHMARKS.md).
 
     python scripts/failure_modes.py RUN_DIR [--checkpoint PATH] [--episodes 50] [--seed 0]
+    python scripts/failure_modes.py --evals EVAL_JSON [EVAL_JSON ...] [--task reach-3dof]
 
 Runs the latest (or the given) checkpoint greedily in the run's training domain on the episode seeds of
 ``reach eval --seed S`` and sorts each failed episode by what its last 10 actions do:
@@ -14,12 +15,14 @@ Runs the latest (or the given) checkpoint greedily in the run's training domain 
 For continuous actions an action is told apart by its signs per joint. It also counts the
 episodes whose target lies round the base the short way blocked by the first joint's limit
 (turning the base by the bearing from the fingertip to the target would leave its range),
-and the failures among them.
+and the failures among them. With ``--evals`` it counts the same from the episodes that
+``reach eval`` JSONs record (their seeds give the start pose and target), pooled over the files.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from collections import Counter
 from pathlib import Path
 
@@ -44,23 +47,37 @@ def classify(actions: list[object], angles: list[np.ndarray]) -> str:
     return "other"
 
 
-def short_way_blocked(start: np.ndarray, target: np.ndarray, cfg: T.ArmTaskConfig) -> bool:
-    """Whether turning the first joint by the fingertip-to-target bearing, the short way
-    round, would leave the joint's range (so the arm must go the long way round)."""
-    tip = T.planar_chain(start, cfg.link_lengths)[-1]
-    turn = np.arctan2(target[1], target[0]) - np.arctan2(tip[1], tip[0])
-    turn = (turn + np.pi) % (2 * np.pi) - np.pi
-    low, high = cfg.joint_limits[0]
-    return not low <= start[0] + turn <= high
+def tally_evals(paths: list[Path], task: str) -> None:
+    """Print the evals' episodes and failures, split by whether the short way round was blocked."""
+    env = make_env(task, obs_mode="state")
+    counts: Counter[tuple[bool, bool]] = Counter()
+    for path in paths:
+        for domain in json.loads(path.read_text(encoding="utf-8"))["domains"].values():
+            for episode in domain["per_episode"]:
+                _, info = env.reset(seed=episode["episode_seed"])
+                hard = T.short_way_blocked(
+                    info["joint_angles"], env.unwrapped.physics.target_xy(), env.unwrapped.cfg
+                )
+                counts[hard, bool(episode["success"])] += 1
+    for hard, label in ((True, "short way round blocked"), (False, "the others")):
+        failed, total = counts[hard, False], counts[hard, True] + counts[hard, False]
+        print(f"{label}: {total} episodes, {failed} failed ({failed / max(total, 1):.1%})")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run", type=Path)
+    parser.add_argument("run", type=Path, nargs="?")
     parser.add_argument("--checkpoint", type=Path, default=None)
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--evals", type=Path, nargs="+", default=None)
+    parser.add_argument("--task", default="reach-3dof", help="the task the --evals ran on")
     args = parser.parse_args()
+    if args.evals:
+        tally_evals(args.evals, args.task)
+        return
+    if args.run is None:
+        parser.error("give a run directory or --evals")
     checkpoint = args.checkpoint or args.run / "checkpoints" / "latest.pt"
     config, _ = load_run(args.run, checkpoint)
     env = make_env(config["task"], **env_kwargs_from(config, config["domain"]))
@@ -70,7 +87,7 @@ def main() -> None:
     near, blocked, blocked_failed = 0, 0, 0
     for episode_seed in episode_seeds(args.seed, args.episodes):
         obs, info = env.reset(seed=episode_seed)
-        hard = short_way_blocked(info["joint_angles"], env.unwrapped.physics.target_xy(), task)
+        hard = T.short_way_blocked(info["joint_angles"], env.unwrapped.physics.target_xy(), task)
         blocked += hard
         actions, angles, closest, done = [], [], np.inf, False
         while not done:

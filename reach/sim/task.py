@@ -178,6 +178,17 @@ def sample_episode(
     raise RuntimeError("could not sample a target with these min_target_* settings")
 
 
+def short_way_blocked(start: np.ndarray, target: np.ndarray, cfg: ArmTaskConfig) -> bool:
+    """Whether turning the first joint by the bearing from the fingertip to ``target``, the
+    short way round, would leave that joint's range: the arm must then go the long way
+    round, first away from the target (the episodes a one-step greedy policy stalls on)."""
+    tip = planar_chain(start, cfg.link_lengths)[-1]
+    turn = np.arctan2(target[1], target[0]) - np.arctan2(tip[1], tip[0])
+    turn = (turn + np.pi) % (2 * np.pi) - np.pi
+    low, high = cfg.joint_limits[0]
+    return not low <= float(start[0]) + turn <= high
+
+
 def apply_discrete(
     angles: np.ndarray, action: int, step: float, limits: tuple[tuple[float, float], ...]
 ) -> np.ndarray:

@@ -16,6 +16,17 @@ def test_planar_chain_hand_computed() -> None:
     np.testing.assert_allclose(pts, [[0, 0], [0, 1], [2, 1]], atol=1e-12)
 
 
+def test_short_way_blocked_when_the_short_turn_leaves_the_base_range() -> None:
+    cfg = T.ArmTaskConfig()  # first joint in [-2.6, 2.6]
+    straight = np.array([2.0, 0.0, 0.0])  # the fingertip's bearing is 2.0 rad
+    at = lambda bearing: 0.8 * np.array([math.cos(bearing), math.sin(bearing)])  # noqa: E731
+    assert T.short_way_blocked(straight, at(-2.8), cfg)  # short way: +1.48 rad, to 3.48
+    assert not T.short_way_blocked(straight, at(1.0), cfg)
+    assert not T.short_way_blocked(straight, at(2.5), cfg)
+    assert not T.short_way_blocked(-straight, at(-2.5), cfg)
+    assert T.short_way_blocked(-straight, at(2.8), cfg)
+
+
 def test_discrete_actions_follow_zhang_layout() -> None:
     limits = ((-1.0, 1.0),) * 3
     q = np.zeros(3)
