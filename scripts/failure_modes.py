@@ -25,12 +25,14 @@ import argparse
 import json
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import reach  # noqa: F401  (registers the envs)
 from reach.eval.harness import episode_seeds, load_run
-from reach.eval.policy import load_agent
+from reach.eval.policy import policy_for
+from reach.eval.rollout import rollout
 from reach.sim import make_env
 from reach.sim import task as T
 from reach.training.config import env_kwargs_from
@@ -47,6 +49,12 @@ def classify(actions: list[object], angles: list[np.ndarray]) -> str:
     return "other"
 
 
+def blocked_at_reset(env: Any) -> bool:
+    """Whether the episode the env was just reset to has its short way round blocked."""
+    arm = env.unwrapped
+    return T.short_way_blocked(arm.physics.joint_angles(), arm.physics.target_xy(), arm.cfg)
+
+
 def tally_evals(paths: list[Path], task: str) -> None:
     """Print the evals' episodes and failures, split by whether the short way round was blocked."""
     env = make_env(task, obs_mode="state")
@@ -54,11 +62,8 @@ def tally_evals(paths: list[Path], task: str) -> None:
     for path in paths:
         for domain in json.loads(path.read_text(encoding="utf-8"))["domains"].values():
             for episode in domain["per_episode"]:
-                _, info = env.reset(seed=episode["episode_seed"])
-                hard = T.short_way_blocked(
-                    info["joint_angles"], env.unwrapped.physics.target_xy(), env.unwrapped.cfg
-                )
-                counts[hard, bool(episode["success"])] += 1
+                env.reset(seed=episode["episode_seed"])
+                counts[blocked_at_reset(env), bool(episode["success"])] += 1
     for hard, label in ((True, "short way round blocked"), (False, "the others")):
         failed, total = counts[hard, False], counts[hard, True] + counts[hard, False]
         print(f"{label}: {total} episodes, {failed} failed ({failed / max(total, 1):.1%})")
@@ -81,27 +86,31 @@ def main() -> None:
     checkpoint = args.checkpoint or args.run / "checkpoints" / "latest.pt"
     config, _ = load_run(args.run, checkpoint)
     env = make_env(config["task"], **env_kwargs_from(config, config["domain"]))
-    agent = load_agent(str(args.run), str(checkpoint), config, env)
-    task = env.unwrapped.cfg
-    modes: Counter[str] = Counter()
-    near, blocked, blocked_failed = 0, 0, 0
-    for episode_seed in episode_seeds(args.seed, args.episodes):
-        obs, info = env.reset(seed=episode_seed)
-        hard = T.short_way_blocked(info["joint_angles"], env.unwrapped.physics.target_xy(), task)
-        blocked += hard
-        actions, angles, closest, done = [], [], np.inf, False
-        while not done:
-            action = agent.act(obs[None], eval_mode=True)[0]
-            obs, _, terminated, truncated, info = env.step(action)
-            actions.append(int(action) if np.ndim(action) == 0 else tuple(np.sign(action).astype(int)))
-            angles.append(info["joint_angles"])
-            closest = min(closest, info["distance"])
-            done = terminated or truncated
-        if not info["success"]:
-            modes[classify(actions, angles)] += 1
-            near += closest < 2 * task.success_radius
-            blocked_failed += hard
-    failed = sum(modes.values())
+    act = policy_for(str(args.run), str(checkpoint), config, env)
+    radius = env.unwrapped.cfg.success_radius
+    # Per episode: whether its short way round is blocked, its actions, joint angles, closest distance.
+    hard: list[bool] = []
+    actions: list[list[object]] = []
+    angles: list[list[np.ndarray]] = []
+    closest: list[float] = []
+
+    def on_step(episode: int, step: int, obs: Any, info: dict[str, Any], action: Any, reward: Any) -> None:
+        if step == 0:
+            hard.append(blocked_at_reset(env))
+            actions.append([])
+            angles.append([])
+            closest.append(np.inf)
+            return
+        actions[episode].append(int(action) if np.ndim(action) == 0 else tuple(np.sign(action).astype(int)))
+        angles[episode].append(info["joint_angles"])
+        closest[episode] = min(closest[episode], info["distance"])
+
+    episodes = rollout(env, act, episode_seeds(args.seed, args.episodes), on_step=on_step)
+    failures = [i for i, e in enumerate(episodes) if not e.info["success"]]
+    modes = Counter(classify(actions[i], angles[i]) for i in failures)
+    near = sum(closest[i] < 2 * radius for i in failures)
+    blocked, blocked_failed = sum(hard), sum(hard[i] for i in failures)
+    failed = len(failures)
     print(f"{args.run}: {args.episodes - failed} of {args.episodes} reached the target")
     for mode, count in modes.most_common():
         print(f"  {mode}: {count}")
