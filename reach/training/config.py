@@ -99,6 +99,9 @@ class TrainConfig:
     """Arm tasks: reward subtracted on every step; default: the task's preset (0)."""
     idle_penalty: float | None = None
     """Arm tasks: reward subtracted on a step that moves no joint; default: the preset's (0)."""
+    demo_fraction: float = 0.0
+    """Arm tasks: share of training episodes in which the scripted planner acts, on the true
+    state, to fill the replay (0: off)."""
     num_envs: int = 1
     """Parallel envs; more than one runs them in worker processes so rendering overlaps learning."""
     pretrain_workers: int = 0
@@ -167,6 +170,13 @@ class TrainConfig:
             raise ValueError(
                 f"action_repeat: only for the dm_control tasks; {self.task!r} moves its joints "
                 "by a fixed step per action (its preset's joint_step and max_joint_change)"
+            )
+        if not 0 <= self.demo_fraction <= 1:
+            raise ValueError(f"demo_fraction: in [0, 1], got {self.demo_fraction}")
+        if self.demo_fraction > 0 and (not arm or self.agent == "transfer"):
+            raise ValueError(
+                "demo_fraction: the planner's demonstrations are for the dqn and ddpg agents on "
+                f"the arm tasks, not {self.agent} on {self.task!r}"
             )
         pick_device(self.device)
         self.agent_config.validate()

@@ -26,10 +26,11 @@ from reach.agents.runtime import set_threads
 from reach.eval.rollout import greedy, rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import progress_bar
-from reach.sim import make_env
+from reach.sim import get_task, make_env
 from reach.sim.vector import make_vector_env, set_env_states
 from reach.training.checkpoint import load_into
 from reach.training.config import EVAL_SEED_BASE, TrainConfig
+from reach.training.demos import Demonstrations
 from reach.training.pretrain import pretrain
 from reach.training.resume import exact_state, load_exact, writing
 from reach.training.rundir import SCHEMA_VERSION, RunDir
@@ -203,6 +204,13 @@ class Workspace:
         cfg = self.cfg
         self.obs, reset_info = self.envs.reset(seed=cfg.seed * 1_000_003 + self.step)
         self.obs_aux = aux_labels(reset_info, self.links) if self.labelled else None
+        self.demos = None
+        if cfg.demo_fraction > 0:
+            task = get_task(cfg.task).config
+            self.demos = Demonstrations(
+                task, cfg.action_mode, cfg.demo_fraction, cfg.num_envs, cfg.seed, self.step
+            )
+            self.demos.observe(reset_info)
         self.autoreset = np.zeros(cfg.num_envs, dtype=np.bool_)
         self.ep_return = np.zeros(cfg.num_envs)
         if self.state is not None:  # the bar goes on from the episodes and evaluation logged so far
@@ -226,6 +234,8 @@ class Workspace:
         self.recent_success.clear()
         self.recent_success.extend(loop["recent_success"])
         self.next_update = int(loop["next_update"])
+        if self.demos is not None and "demos" in loop:
+            self.demos.load(loop["demos"], exact["loop/demo_states"])
 
     def collect_step(self, sample_every: int) -> None:
         """One step of every env: act, update while the workers render, store the transition,
@@ -233,6 +243,8 @@ class Workspace:
         cfg, envs = self.cfg, self.envs
         self.agent.step = self.step
         actions = self.agent.act(self.obs)
+        if self.demos is not None:
+            actions = self.demos.actions(actions)
         overlap = hasattr(envs, "step_async") and cfg.num_envs > 1
         if overlap:  # workers render this step while the learner updates below
             envs.step_async(actions)
@@ -250,6 +262,10 @@ class Workspace:
         self.ep_return += np.where(valid, reward, 0.0)
         for e in np.flatnonzero(valid & (terminated | truncated)):
             self.log_episode(info, int(e))
+        if self.demos is not None:
+            self.demos.observe(info)
+            for e in np.flatnonzero(terminated | truncated):
+                self.demos.episode_ended(int(e))
         if (
             sample_every
             and self.step // sample_every != (self.step + cfg.num_envs) // sample_every
@@ -283,15 +299,17 @@ class Workspace:
     def log_episode(self, info: dict[str, Any], e: int) -> None:
         """Count and log env ``e``'s finished episode."""
         self.episodes += 1
-        self.recent_success.append(bool(info["success"][e]))
-        self.run.log(
-            {
-                "step": self.step + self.cfg.num_envs,  # env steps done when it ended
-                "train/episode_return": float(self.ep_return[e]),
-                "train/success": bool(info["success"][e]),
-                "train/final_distance": float(info["distance"][e]),
-            }
-        )
+        record = {
+            "step": self.step + self.cfg.num_envs,  # env steps done when it ended
+            "train/episode_return": float(self.ep_return[e]),
+            "train/success": bool(info["success"][e]),
+            "train/final_distance": float(info["distance"][e]),
+        }
+        if self.demos is not None and self.demos.active[e]:
+            record["train/demo"] = True  # the planner's episode: left out of the agent's success
+        else:
+            self.recent_success.append(bool(info["success"][e]))
+        self.run.log(record)
         self.ep_return[e] = 0.0
 
     def timed(self, work: Any) -> None:
@@ -333,9 +351,13 @@ class Workspace:
                 "next_update": self.next_update,
                 "rng": self.rng.bit_generator.state,
             }
+            if self.demos is not None:
+                loop["demos"] = self.demos.state()
             extra = exact_state(self.replay, self.envs, self.obs, loop)
             if self.labelled:
                 extra["loop/obs_aux"] = self.obs_aux
+            if self.demos is not None:
+                extra["loop/demo_states"] = self.demos.states
         self.run.save(payload, self.step, cfg.keep_checkpoints, extra)
 
     def progress(self) -> dict[str, Any]:

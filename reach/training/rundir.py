@@ -382,7 +382,7 @@ class RunDir:
         successes: deque[bool] = deque(maxlen=100)
         evaluated = None
         for record in self.read_metrics():
-            if "train/success" in record:
+            if "train/success" in record and not record.get("train/demo"):
                 successes.append(bool(record["train/success"]))
             if "eval/success_rate" in record:
                 evaluated = float(record["eval/success_rate"])

@@ -336,6 +336,8 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
         (["--frame-stack", "0"], "frame_stack: must be at least 1"),
         (["--frame-stack", "3", "--obs-mode", "state"], "frame_stack: stacks image frames"),
         (["--frame-stack", "3", "--dqn.aux-weight", "1", "--dqn.pretrain-episodes", "20"], "fits one frame"),
+        (["--demo-fraction", "1.5"], "demo_fraction: in [0, 1]"),
+        (["--task", "dmc-reacher-easy", "--demo-fraction", "0.5"], "demo_fraction: the planner's"),
     ],
 )
 def test_bad_hyperparameters_are_refused(
@@ -401,6 +403,7 @@ def _tensors(state: object) -> list[torch.Tensor]:
         ("dqn", "sim", 2, 1.0, {}),
         ("ddpg", "sim", 1, 1.0, {}),
         ("ddpg", "sim", 2, 0.0, {"task": "dmc-reacher-easy", "frame_stack": 3, "action_repeat": 4}),
+        ("dqn", "sim", 2, 0.0, {"demo_fraction": 0.5}),
     ],
 )
 def test_exact_resume_matches_the_uninterrupted_run(
@@ -416,7 +419,8 @@ def test_exact_resume_matches_the_uninterrupted_run(
     """Interrupted between checkpoints (mid-episode), resumed with --exact-resume: the same
     metrics, evaluations and final weights as a run that was never interrupted (with the
     auxiliary loss too: its labels are part of the replay and loop state; with frame stacks
-    too: the envs' stacks come back from the saved observations)."""
+    too: the envs' stacks come back from the saved observations; with the planner's
+    demonstrations too: which episodes are its and its random stream are loop state)."""
     kw = {
         "agent": agent,
         "domain": domain,
