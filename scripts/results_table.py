@@ -51,6 +51,7 @@ def held_out(recipe: str) -> str:
 ROWS = (
     Row("dqn-sim", f"{R}/dqn-sim/eval_dqn_kp_sim_aux10_tf8_ema_amd_s*.json", "sim"),
     Row("dqn-sim", held_out("dqn-sim"), "sim"),
+    Row("dqn-sim-demos", held_out("dqn-sim-demos"), "sim"),
     Row("dqn-synthetic", f"{R}/dqn-synthetic/eval_dqn_kp_synthetic_tf8_ema_560k_amd_s*.json", "synthetic"),
     Row("dqn-synthetic", held_out("dqn-synthetic"), "synthetic"),
     Row("ddpg-sim", f"{R}/ddpg-sim/eval_ddpg_sim_40min_kp_aux10_amd_s*.json", "sim"),

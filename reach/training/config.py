@@ -100,8 +100,7 @@ class TrainConfig:
     idle_penalty: float | None = None
     """Arm tasks: reward subtracted on a step that moves no joint; default: the preset's (0)."""
     demo_fraction: float = 0.0
-    """Arm tasks: share of training episodes in which the scripted planner acts, on the true
-    state, to fill the replay (0: off)."""
+    """Arm tasks: share of training episodes the scripted planner acts in, on the true state."""
     num_envs: int = 1
     """Parallel envs; more than one runs them in worker processes so rendering overlaps learning."""
     pretrain_workers: int = 0

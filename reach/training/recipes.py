@@ -67,6 +67,15 @@ RECIPES: dict[str, Recipe] = {
             "--dqn.aux-weight 10 --dqn.train-freq 8 --dqn.ema-tau 2e-4 --out RUN",
         ),
         Recipe(
+            "dqn-sim-demos",
+            "dqn-sim with the scripted planner acting in a quarter of the training episodes",
+            "DQN from pixels: `sim` and `synthetic`, 90% in 20 minutes",
+            "reach train --task reach-3dof --agent dqn --domain sim --reward progress "
+            "--steps 480000 --time-limit 1200 --eval-every 60000 --eval-episodes 50 "
+            "--checkpoint-every 10000 --keep-checkpoints 100 --seed S --dqn.encoder keypoints "
+            "--dqn.aux-weight 10 --dqn.train-freq 8 --dqn.ema-tau 2e-4 --demo-fraction 0.25 --out RUN",
+        ),
+        Recipe(
             "dqn-synthetic",
             "DQN on reach-3dof `synthetic` images drawn from the joint readings, 20 minutes",
             "DQN from pixels: `sim` and `synthetic`, 90% in 20 minutes",
