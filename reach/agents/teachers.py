@@ -26,6 +26,7 @@ leaves the limits.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -47,10 +48,16 @@ def split_state(state: np.ndarray, n_joints: int) -> tuple[np.ndarray, np.ndarra
 
 
 def state_vector(angles: np.ndarray, fingertip: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The state vector of joint angles, fingertip xy and target xy (float32)."""
+    """The state vector of joint angles, fingertip xy and target xy (float32); of a batch
+    ``(..., 2n + 4)`` when the inputs have leading axes."""
     angles = np.asarray(angles, dtype=np.float64)
-    parts = [np.sin(angles), np.cos(angles), np.asarray(fingertip)[:2], np.asarray(target)[:2]]
-    return np.concatenate(parts).astype(np.float32)
+    parts = [np.sin(angles), np.cos(angles), np.asarray(fingertip)[..., :2], np.asarray(target)[..., :2]]
+    return np.concatenate(parts, axis=-1).astype(np.float32)
+
+
+def state_of_info(info: dict[str, Any]) -> np.ndarray:
+    """The true state vector in an arm env's ``info`` (of every env in a vector env's)."""
+    return state_vector(info["joint_angles"], info["fingertip"], info["target"])
 
 
 def fingertips(poses: np.ndarray, link_lengths: tuple[float, ...]) -> np.ndarray:

@@ -15,17 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from reach.agents.teachers import make_teacher, state_vector
+from reach.agents.teachers import make_teacher, state_of_info
 from reach.sim.task import ArmTaskConfig
 
 DEMO_STREAM = 0x64656D6F
 """Seeds the demonstrations' own random stream, so the loop's other draws are unchanged."""
-
-
-def states_of(info: dict[str, Any]) -> np.ndarray:
-    """The true state vector of each env ``(num_envs, 2n + 4)`` from a vector env's info."""
-    parts = zip(info["joint_angles"], info["fingertip"], info["target"], strict=True)
-    return np.stack([state_vector(q, tip, target) for q, tip, target in parts])
 
 
 class Demonstrations:
@@ -42,7 +36,7 @@ class Demonstrations:
 
     def observe(self, info: dict[str, Any]) -> None:
         """Keep the true states the envs are in now (their last reset's or step's info)."""
-        self.states = states_of(info)
+        self.states = state_of_info(info)
 
     def actions(self, actions: np.ndarray) -> np.ndarray:
         """``actions`` with the planner's in the envs whose episode is a demonstration."""

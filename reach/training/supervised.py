@@ -92,12 +92,6 @@ def _cached(key: str, build: Callable[[], Any]) -> Any:
     return _CACHE[key]
 
 
-def _state(info: dict[str, Any]) -> np.ndarray:
-    from reach.agents.teachers import state_vector
-
-    return state_vector(info["joint_angles"], info["fingertip"], info["target"])
-
-
 def keypoint_pixels(env: Any) -> np.ndarray:
     """Pixel positions ``(n + 2, 2)`` of the base, each further joint, the fingertip and the
     target centre in the env's camera as it is now (after the episode's appearance)."""
@@ -152,6 +146,7 @@ def _render_kept(
 def collect_chunk(chunk: Chunk) -> Frames:
     """The labelled frames of one chunk (runs in a worker; see the module)."""
     import reach  # noqa: F401  (GL backend in a spawned worker)
+    from reach.agents.teachers import state_of_info
     from reach.training.teachers import load_teacher
 
     kwargs = chunk.env_kwargs
@@ -170,7 +165,7 @@ def collect_chunk(chunk: Chunk) -> Frames:
         seen_states, seen_labels, seen_images, seen_pixels, actions = [], [], [], [], []
         done = False
         while not done:
-            state = _state(info)
+            state = state_of_info(info)
             seen_pixels.append(keypoint_pixels(env))
             label = teach(state[None])[0]
             seen_states.append(state)

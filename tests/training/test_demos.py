@@ -3,16 +3,15 @@ tiny run in which they fill the replay."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from reach.agents.dqn import DQNConfig
-from reach.agents.teachers import PlannedReachTeacher
+from reach.agents.teachers import PlannedReachTeacher, state_of_info
 from reach.sim import get_task, make_env
 from reach.training import RunDir, TrainConfig, train
-from reach.training.demos import Demonstrations, states_of
+from reach.training.demos import Demonstrations
 
 TASK = get_task("reach-3dof").config
 
@@ -24,10 +23,12 @@ def _info(seeds: list[int]) -> dict[str, np.ndarray]:
 
 
 def test_states_are_the_state_observations_of_the_same_poses() -> None:
+    """A vector env's info gives each env's state vector, as one env's info gives its own."""
     info = _info([1, 2])
     for e, seed in enumerate([1, 2]):
-        observation, _ = make_env("reach-3dof", obs_mode="state").reset(seed=seed)
-        np.testing.assert_allclose(states_of(info)[e], observation, atol=1e-6)
+        observation, one = make_env("reach-3dof", obs_mode="state").reset(seed=seed)
+        np.testing.assert_allclose(state_of_info(info)[e], observation, atol=1e-6)
+        np.testing.assert_array_equal(state_of_info(info)[e], state_of_info(one))
 
 
 def test_the_planner_acts_only_in_its_episodes_and_each_ending_draws_again() -> None:
@@ -37,7 +38,7 @@ def test_the_planner_acts_only_in_its_episodes_and_each_ending_draws_again() -> 
     demos.observe(info)
     agent = np.full(16, 99, dtype=np.int64)
     acted = demos.actions(agent)
-    teacher = PlannedReachTeacher(TASK).act(states_of(info))
+    teacher = PlannedReachTeacher(TASK).act(state_of_info(info))
     np.testing.assert_array_equal(acted, np.where(demos.active, teacher, 99))
     assert (agent == 99).all()  # the agent's array is not changed in place
     draws = []
@@ -66,8 +67,7 @@ def test_a_run_of_demonstrations_only_logs_the_planners_successes_apart(tmp_path
         dqn=DQNConfig(learning_starts=50, buffer_size=600, batch_size=16),
     )
     train(cfg)
-    rows = [json.loads(line) for line in (cfg.out / "metrics.jsonl").read_text().splitlines()]
-    episodes = [r for r in rows if "train/success" in r]
+    episodes = [r for r in RunDir(cfg.out).read_metrics() if "train/success" in r]
     assert len(episodes) >= 5
     assert all(r["train/demo"] and r["train/success"] for r in episodes)
     assert RunDir(cfg.out).progress_history()[0] == []
