@@ -113,8 +113,9 @@ def _describe(unit: tuple[Any, ...]) -> str:
 
 def _stop(pool: ProcessPoolExecutor, force: bool) -> None:
     """Shut the pool down without waiting on a stopped worker: killed at once when
-    ``force``, otherwise given a few seconds to exit."""
+    ``force``, otherwise given a few seconds to exit; then wait for the pool's own thread."""
     processes = list(getattr(pool, "_processes", {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)  # shutdown() drops it
     if force:
         for process in processes:
             process.kill()
@@ -125,6 +126,12 @@ def _stop(pool: ProcessPoolExecutor, force: bool) -> None:
         if process.is_alive():
             process.kill()
             process.join(1)
+    # The pool's manager thread closes its wake-up pipe as it ends; left running, it races
+    # the interpreter's exit hook, which writes to that pipe, and a closed one prints a
+    # traceback after the command's one-line error. The workers are gone by then, so it
+    # has only its queues to close.
+    if manager is not None:
+        manager.join(10)
 
 
 def run_in_workers(

@@ -1,11 +1,13 @@
 """Tier 1: the worker pool reports a dead worker by pid even when the pool itself does not
-notice the death (as when a worker is killed inside the pool's own queues)."""
+notice the death (as when a worker is killed inside the pool's own queues), and it leaves
+no thread of its own behind."""
 
 from __future__ import annotations
 
 import concurrent.futures.process
 import os
 import signal
+import threading
 import time
 from typing import Any
 
@@ -34,3 +36,13 @@ def test_a_death_the_pool_misses_is_reported_as_a_death_not_a_stall(monkeypatch:
     message = str(caught.value)
     assert "died (signal SIGKILL) on domain sim, 1 episodes from seed 0" in message, message
     assert time.monotonic() - started < 60  # seen at once, not after the timeout
+
+
+def test_the_pools_own_thread_has_ended_when_a_death_is_reported() -> None:
+    # Left running, it races the interpreter's exit hook over its wake-up pipe, and the
+    # command's one-line error gains a traceback.
+    units = {i: (None, None, None, "sim", [i * 10 + 10 if i else 0], None) for i in range(4)}
+    with pytest.raises(WorkerError):
+        run_in_workers(units, 2, timeout=60, finished=lambda *_: None, fn=_unit)
+    manager = concurrent.futures.process._ExecutorManagerThread
+    assert not [t for t in threading.enumerate() if isinstance(t, manager)]
