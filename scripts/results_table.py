@@ -38,8 +38,8 @@ class Row:
 
 R = "docs/results"
 WIDE = f"{R}/randomized/eval_randomized_wide_128_pretrain7000_inorm_s[0-9]_2026-12-17.json"
-MODULAR = f"{R}/transfer/eval_transfer_broad_s*_modular_2026-12-20.json"
-STUDENT = f"{R}/transfer/eval_transfer_broad_s*_student_2026-12-20.json"
+MODULAR = f"{R}/transfer/eval_transfer_broad_s*_modular_*.json"
+STUDENT = f"{R}/transfer/eval_transfer_broad_s*_student_*.json"
 
 
 def held_out(recipe: str) -> str:
