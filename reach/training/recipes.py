@@ -116,7 +116,7 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "transfer-broad",
             "Sim-to-real pipeline on `randomized-broad`: state teacher, perception, distilled student",
-            "The whole pipeline, three seeds",
+            "The whole pipeline, five seeds",
             "reach train --agent transfer --domain randomized-broad --out RUN --seed S "
             "--eval-episodes 50 --no-progress",
         ),
