@@ -62,6 +62,7 @@ ROWS = (
         "sim",
         "return_mean",
     ),
+    Row("ddpg-reacher-easy", held_out("ddpg-reacher-easy"), "sim", "return_mean"),
     Row("dqn-randomized-wide", WIDE, "randomized-wide"),
     Row("dqn-randomized-wide", WIDE, "realistic"),
     Row("transfer-broad", MODULAR, "randomized-broad", policy="modular"),
