@@ -37,9 +37,13 @@ class Row:
 
 
 R = "docs/results"
-WIDE = f"{R}/randomized/eval_randomized_wide_128_pretrain7000_inorm_s[0-9]_2026-12-17.json"
-MODULAR = f"{R}/transfer/eval_transfer_broad_s*_modular_*.json"
-STUDENT = f"{R}/transfer/eval_transfer_broad_s*_student_*.json"
+# A date follows the training seed in a file scored on eval seed 0's episodes; ``step...`` (an
+# earlier checkpoint) or ``seed100`` follows it in the others.
+WIDE = f"{R}/randomized/eval_randomized_wide_128_pretrain7000_inorm_s[0-9]_[0-9]*.json"
+MODULAR = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_[0-9]*.json"
+STUDENT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_[0-9]*.json"
+MODULAR_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_seed100_*.json"
+STUDENT_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_seed100_*.json"
 
 
 def held_out(recipe: str) -> str:
