@@ -105,7 +105,7 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "dqn-randomized-wide",
             "DQN on `randomized-wide` at 128 px: supervised start of 7,000 rooms, standardized "
-            "images, 100 minutes",
+            "images, 300k steps in 100-minute stretches (--resume goes on)",
             "Domain randomisation: what it keeps on `realistic`",
             "reach train --task reach-3dof --agent dqn --domain randomized-wide --reward progress "
             "--image-size 128 --steps 300000 --time-limit 6000 --eval-every 100000 --eval-episodes 20 "
