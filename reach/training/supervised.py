@@ -249,8 +249,14 @@ def collect_frames(
         done(count)
 
     if workers <= 1:
-        for chunk in chunks:
-            put(collect_chunk(chunk), len(chunk.seeds))
+        import torch
+
+        threads = torch.get_num_threads()
+        try:
+            for chunk in chunks:
+                put(collect_chunk(chunk), len(chunk.seeds))
+        finally:  # a student policy sets one thread; the fits after this keep the caller's
+            torch.set_num_threads(threads)
     else:
         spawn = mp.get_context("spawn")
         pool = ProcessPoolExecutor(workers, mp_context=spawn, initializer=die_with_parent)

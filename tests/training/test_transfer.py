@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from reach.cli import main
 
@@ -67,6 +68,27 @@ def test_a_tiny_transfer_run_logs_each_stage_and_checkpoints(transfer_run: Path)
     assert 6 <= teacher <= 24
     assert (transfer_run / "checkpoints" / "latest.pt").is_file()
     assert json.loads((transfer_run / "config.json").read_text())["agent"] == "transfer"
+
+
+def _without_timings(run: Path) -> list[dict]:
+    return [{k: v for k, v in m.items() if not k.endswith("seconds")} for m in _metrics(run)]
+
+
+def test_the_same_seed_gives_the_same_run_with_two_render_workers(transfer_run: Path, tmp_path: Path) -> None:
+    """Frames, fits and evaluations depend on the seed alone, not on how many workers render
+    the frames: a second run with two workers equals the fixture's (one), weight by weight."""
+    args = list(TINY)
+    args[args.index("--pretrain-workers") + 1] = "2"
+    out = tmp_path / "run"
+    assert main(["train", "--out", str(out), *args]) == 0
+    assert _without_timings(out) == _without_timings(transfer_run)
+    nets = [
+        torch.load(r / "checkpoints" / "latest.pt", weights_only=True)["agent_state"]["net"]
+        for r in (transfer_run, out)
+    ]
+    assert nets[0].keys() == nets[1].keys()
+    for name in nets[0]:
+        assert torch.equal(nets[0][name], nets[1][name]), name
 
 
 @pytest.mark.parametrize("policy", ["student", "modular", "modular-readings"])
