@@ -70,8 +70,11 @@ ROWS = (
     Row("dqn-randomized-wide", WIDE, "randomized-wide"),
     Row("dqn-randomized-wide", WIDE, "realistic"),
     Row("transfer-broad", MODULAR, "randomized-broad", policy="modular"),
+    Row("transfer-broad", MODULAR_HELD_OUT, "randomized-broad", policy="modular"),
     Row("transfer-broad", MODULAR, "realistic", policy="modular"),
+    Row("transfer-broad", MODULAR_HELD_OUT, "realistic", policy="modular"),
     Row("transfer-broad", STUDENT, "realistic", policy="student"),
+    Row("transfer-broad", STUDENT_HELD_OUT, "realistic", policy="student"),
 )
 
 
