@@ -255,7 +255,7 @@ def collect_frames(
         try:
             for chunk in chunks:
                 put(collect_chunk(chunk), len(chunk.seeds))
-        finally:  # a student policy sets one thread; the fits after this keep the caller's
+        finally:  # a student or learned teacher sets one thread, as in a worker; the fits keep theirs
             torch.set_num_threads(threads)
     else:
         spawn = mp.get_context("spawn")
