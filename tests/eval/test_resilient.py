@@ -18,7 +18,7 @@ from reach.cli import main
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.parallel import Partial
 
-EPISODES, DOMAINS = 50, "sim"
+EPISODES, DOMAINS = 100, "sim"  # ten units: work is left for the signalled worker
 
 
 def _argv(run: Path, out: Path, timeout: float = 600) -> list[str]:
