@@ -37,9 +37,9 @@ class Row:
 
 
 R = "docs/results"
-# A date follows the training seed in a file scored on eval seed 0's episodes; ``step...`` (an
-# earlier checkpoint) or ``seed100`` follows it in the others.
-WIDE = f"{R}/randomized/eval_randomized_wide_128_pretrain7000_inorm_s[0-9]_[0-9]*.json"
+# In a transfer file scored on eval seed 0's episodes a date follows the training seed;
+# ``seed100`` follows it in the others.
+WIDE = f"{R}/dqn-randomized-wide/eval_dqn-randomized-wide_s[0-9]_seed0_*.json"
 MODULAR = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_[0-9]*.json"
 STUDENT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_[0-9]*.json"
 MODULAR_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_seed100_*.json"
@@ -68,7 +68,9 @@ ROWS = (
     ),
     Row("ddpg-reacher-easy", held_out("ddpg-reacher-easy"), "sim", "return_mean"),
     Row("dqn-randomized-wide", WIDE, "randomized-wide"),
+    Row("dqn-randomized-wide", held_out("dqn-randomized-wide"), "randomized-wide"),
     Row("dqn-randomized-wide", WIDE, "realistic"),
+    Row("dqn-randomized-wide", held_out("dqn-randomized-wide"), "realistic"),
     Row("transfer-broad", MODULAR, "randomized-broad", policy="modular"),
     Row("transfer-broad", MODULAR_HELD_OUT, "randomized-broad", policy="modular"),
     Row("transfer-broad", MODULAR, "realistic", policy="modular"),

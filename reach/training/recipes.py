@@ -105,10 +105,10 @@ RECIPES: dict[str, Recipe] = {
         Recipe(
             "dqn-randomized-wide",
             "DQN on `randomized-wide` at 128 px: supervised start of 7,000 rooms, standardized "
-            "images, 300k steps in 100-minute stretches (--resume goes on)",
+            "images, 300k steps",
             "Domain randomisation: what it keeps on `realistic`",
             "reach train --task reach-3dof --agent dqn --domain randomized-wide --reward progress "
-            "--image-size 128 --steps 300000 --time-limit 6000 --eval-every 100000 --eval-episodes 20 "
+            "--image-size 128 --steps 300000 --eval-every 100000 --eval-episodes 20 "
             "--checkpoint-every 10000 --keep-checkpoints 100 --seed S --dqn.encoder keypoints "
             "--dqn.aux-weight 10 --dqn.aux-links --dqn.train-freq 8 --dqn.ema-tau 2e-4 "
             "--dqn.pretrain-episodes 7000 --dqn.pretrain-updates 14000 --dqn.input-norm --out RUN",
