@@ -39,17 +39,22 @@ class Row:
 R = "docs/results"
 # In a transfer file scored on eval seed 0's episodes a date follows the training seed;
 # ``seed100`` follows it in the others.
-WIDE = f"{R}/dqn-randomized-wide/eval_dqn-randomized-wide_s[0-9]_seed0_*.json"
 MODULAR = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_[0-9]*.json"
 STUDENT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_[0-9]*.json"
 MODULAR_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_seed100_*.json"
 STUDENT_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_seed100_*.json"
 
 
+def scored(recipe: str, eval_seed: int) -> str:
+    """Glob of a recipe's runs scored on ``reach eval --seed EVAL_SEED``, in the files that
+    name the recipe."""
+    return f"{R}/{recipe}/eval_*{recipe}_s[0-9]_seed{eval_seed}_*.json"
+
+
 def held_out(recipe: str) -> str:
     """Glob of a recipe's runs scored on ``reach eval --seed 100``, whose episodes no setting
     was chosen on."""
-    return f"{R}/{recipe}/eval_*{recipe}_s[0-9]_seed100_*.json"
+    return scored(recipe, 100)
 
 
 ROWS = (
@@ -67,9 +72,9 @@ ROWS = (
         "return_mean",
     ),
     Row("ddpg-reacher-easy", held_out("ddpg-reacher-easy"), "sim", "return_mean"),
-    Row("dqn-randomized-wide", WIDE, "randomized-wide"),
+    Row("dqn-randomized-wide", scored("dqn-randomized-wide", 0), "randomized-wide"),
     Row("dqn-randomized-wide", held_out("dqn-randomized-wide"), "randomized-wide"),
-    Row("dqn-randomized-wide", WIDE, "realistic"),
+    Row("dqn-randomized-wide", scored("dqn-randomized-wide", 0), "realistic"),
     Row("dqn-randomized-wide", held_out("dqn-randomized-wide"), "realistic"),
     Row("transfer-broad", MODULAR, "randomized-broad", policy="modular"),
     Row("transfer-broad", MODULAR_HELD_OUT, "randomized-broad", policy="modular"),
