@@ -38,7 +38,7 @@ class Row:
 
 R = "docs/results"
 # In a transfer file scored on eval seed 0's episodes a date follows the training seed;
-# ``seed100`` follows it in the others.
+# ``seedN`` follows it in a later scoring on ``reach eval --seed N``, which the first two skip.
 MODULAR = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_[0-9]*.json"
 STUDENT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_[0-9]*.json"
 MODULAR_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_seed100_*.json"
