@@ -238,7 +238,7 @@ def _stop_cluster(temp: Path) -> None:
     for proc in procs.values():
         with contextlib.suppress(psutil.Error):
             proc.terminate()
-    _, alive = psutil.wait_procs(list(procs.values()), timeout=15)
+    _, alive = psutil.wait_procs(list(procs.values()), timeout=3)  # some Ray processes outwait SIGTERM
     for proc in alive:
         with contextlib.suppress(psutil.Error):
             proc.kill()

@@ -17,7 +17,7 @@
    recordings of the worst realistic episodes.
 
 Every training run is a normal run directory: a study that is interrupted and started
-again resumes unfinished runs and reuses finished ones and their evaluations.
+again resumes unfinished runs and reuses finished ones, their evaluations and recordings.
 """
 
 from __future__ import annotations
@@ -181,14 +181,19 @@ def run_study(cfg: StudyConfig) -> list[Path]:
     for path in evals:
         data = json.loads(path.read_text())
         worst = [w for w in worst_episodes([(path, data)]) if w["domain"] == "realistic"]
+        rrd = path.with_name(path.stem + "-worst-realistic.rrd")
+        if rrd.is_file() and rrd.stat().st_mtime_ns > path.stat().st_mtime_ns:
+            continue  # recorded after this evaluation was written: nothing in it changed
         if worst:
             record_run(
                 RecordConfig(
                     run=resolve(data["run"]),
-                    out=path.with_name(path.stem + "-worst-realistic.rrd"),
+                    out=rrd,
                     domain="realistic",
                     episode_seeds=tuple(w["episode_seed"] for w in worst),
                     policy=data.get("policy"),
                 )
             )
+        elif rrd.is_file():
+            rrd.unlink()  # an earlier evaluation's failures; this one has none on realistic
     return evals

@@ -69,8 +69,11 @@ def test_tiny_study_end_to_end_and_rerun_reuses_it(
     assert (cfg.out / "report" / "report.html").is_file()
     stamp = evals[0].stat().st_mtime_ns
     ckpt = (cfg.out / f"{agent}-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns
-    run_study(cfg)  # everything finished: nothing retrained or re-evaluated
+    recorded = {p: p.stat().st_mtime_ns for p in cfg.out.glob("*-worst-realistic.rrd")}
+    assert recorded  # the tiny runs fail on realistic: their worst episodes are recorded
+    run_study(cfg)  # everything finished: nothing retrained, re-evaluated or recorded again
     assert evals[0].stat().st_mtime_ns == stamp
+    assert {p: p.stat().st_mtime_ns for p in cfg.out.glob("*-worst-realistic.rrd")} == recorded
     assert (cfg.out / f"{agent}-synthetic-s0" / "checkpoints" / "latest.pt").stat().st_mtime_ns == ckpt
 
 
@@ -118,10 +121,13 @@ def test_study_reuses_only_what_matches_its_settings(tmp_path: Path) -> None:
     assert data["checkpoint_step"] == 40
     ckpt = cfg.out / "dqn-synthetic-s0" / "checkpoints" / "latest.pt"
     trained = ckpt.stat().st_mtime_ns
+    rrd = evals[0].with_name(evals[0].stem + "-worst-realistic.rrd")
+    recorded = rrd.stat().st_mtime_ns
 
     run_study(replace(cfg, episodes=3))  # the evaluations again, not the training
     assert json.loads(evals[0].read_text())["episodes"] == 3
     assert ckpt.stat().st_mtime_ns == trained
+    assert rrd.stat().st_mtime_ns > recorded  # recorded again from the new evaluation
 
     stamp = evals[0].stat().st_mtime_ns
     with pytest.raises(ValueError, match="batch-size was 8, now 16"):
