@@ -179,11 +179,11 @@ def run_study(cfg: StudyConfig) -> list[Path]:
             evals.append(eval_json)
     write_report(ReportConfig(inputs=tuple(evals), out=cfg.out / "report"))
     for path in evals:
-        data = json.loads(path.read_text())
-        worst = [w for w in worst_episodes([(path, data)]) if w["domain"] == "realistic"]
         rrd = path.with_name(path.stem + "-worst-realistic.rrd")
         if rrd.is_file() and rrd.stat().st_mtime_ns > path.stat().st_mtime_ns:
             continue  # recorded after this evaluation was written: nothing in it changed
+        data = json.loads(path.read_text())
+        worst = [w for w in worst_episodes([(path, data)]) if w["domain"] == "realistic"]
         if worst:
             record_run(
                 RecordConfig(
