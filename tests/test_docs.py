@@ -59,6 +59,21 @@ def test_readme_results_table_is_the_generated_one() -> None:
     assert script["readme_table"]((ROOT / "README.md").read_text()) == script["table"]()
 
 
+def test_every_recipe_is_scored_on_five_seeds_on_held_out_episodes() -> None:
+    """Each named recipe has a results-table row on ``reach eval --seed 100``'s episodes, on
+    which no setting was chosen, and each such row covers at least 5 training seeds."""
+    from reach.training.recipes import RECIPES
+
+    script = runpy.run_path(str(ROOT / "scripts" / "results_table.py"))
+    seeds: dict[str, list[int]] = {}
+    for row in script["ROWS"]:
+        cells = script["row_cells"](row)
+        if cells[3] == "100":
+            seeds.setdefault(row.recipe, []).append(int(cells[4]))
+    assert set(RECIPES) <= set(seeds), set(RECIPES) - set(seeds)
+    assert {r: min(n) for r, n in seeds.items() if min(n) < 5} == {}
+
+
 def test_readme_first_training_command_is_a_recipe() -> None:
     from reach.training.recipes import RECIPES
 
