@@ -200,9 +200,13 @@ def _died(
 ) -> str:
     """The message for a pool broken by a worker's death: the pid and unit it held. The pool
     ends the other workers with SIGTERM once it breaks, so the dead one is the worker that
-    ended otherwise."""
+    ended otherwise. Each worker is waited on until its exit code is known: the pool's own
+    thread may reap a worker while this one looks, and a join then returns before the code is
+    set."""
+    deadline = time.monotonic() + 10
     for process in procs.values():
-        process.join(5)
+        while process.exitcode is None and time.monotonic() < deadline:
+            process.join(0.1)
     dead = [pid for pid, p in procs.items() if p.exitcode is not None and p.exitcode != -signal.SIGTERM]
     if not dead:
         return f"an eval worker died (one of pids {', '.join(map(str, procs))})"

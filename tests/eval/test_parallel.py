@@ -46,3 +46,24 @@ def test_the_pools_own_thread_has_ended_when_a_death_is_reported() -> None:
         run_in_workers(units, 2, timeout=60, finished=lambda *_: None, fn=_unit)
     manager = concurrent.futures.process._ExecutorManagerThread
     assert not [t for t in threading.enumerate() if isinstance(t, manager)]
+
+
+class _ReapedElsewhere:
+    """A worker that another thread reaps: its first joins return before its exit code is set."""
+
+    def __init__(self, exitcode: int, joins_before: int) -> None:
+        self._code, self._left, self.exitcode = exitcode, joins_before, None
+
+    def join(self, timeout: float | None = None) -> None:
+        self._left -= 1
+        if self._left < 0:
+            self.exitcode = self._code
+
+
+def test_a_death_is_named_when_the_pools_thread_reaps_the_worker_first() -> None:
+    from reach.eval.parallel import _died
+
+    unit = (None, None, None, "sim", [0, 1], None)
+    procs = {11: _ReapedElsewhere(-signal.SIGKILL, 3), 12: _ReapedElsewhere(-signal.SIGTERM, 1)}
+    message = _died({0: unit}, {0: (11, 0.0)}, procs)
+    assert message == "eval worker pid 11 died (signal SIGKILL) on domain sim, 2 episodes from seed 0"
