@@ -53,21 +53,25 @@ def test_the_documents_give_commands() -> None:
     assert len(DOCS) >= 30
 
 
-def test_readme_results_table_is_the_generated_one() -> None:
+@pytest.fixture(scope="module")
+def results_table() -> dict:
+    """scripts/results_table.py's names: it is a script, not part of the package."""
+    return runpy.run_path(str(ROOT / "scripts" / "results_table.py"))
+
+
+def test_readme_results_table_is_the_generated_one(results_table: dict) -> None:
     """README.md's results table is what scripts/results_table.py makes of the eval JSONs."""
-    script = runpy.run_path(str(ROOT / "scripts" / "results_table.py"))
-    assert script["readme_table"]((ROOT / "README.md").read_text()) == script["table"]()
+    assert results_table["readme_table"]((ROOT / "README.md").read_text()) == results_table["table"]()
 
 
-def test_every_recipe_is_scored_on_five_seeds_on_held_out_episodes() -> None:
+def test_every_recipe_is_scored_on_five_seeds_on_held_out_episodes(results_table: dict) -> None:
     """Each named recipe has a results-table row on ``reach eval --seed 100``'s episodes, on
     which no setting was chosen, and each such row covers at least 5 training seeds."""
     from reach.training.recipes import RECIPES
 
-    script = runpy.run_path(str(ROOT / "scripts" / "results_table.py"))
     seeds: dict[str, list[int]] = {}
-    for row in script["ROWS"]:
-        cells = script["row_cells"](row)
+    for row in results_table["ROWS"]:
+        cells = results_table["row_cells"](row)
         if cells[3] == "100":
             seeds.setdefault(row.recipe, []).append(int(cells[4]))
     assert set(RECIPES) <= set(seeds), set(RECIPES) - set(seeds)
