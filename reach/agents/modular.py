@@ -5,8 +5,9 @@ run's teacher), after Zhang et al. 2017's modular deep Q networks.
 With ``readings``, as on a real arm: the joint angles come from the arm's own readings
 (``info["joint_angles"]``, the simulator's) and the fingertip from forward kinematics of
 them, so only the target is found in the camera image: the similarity that carries the
-arm's keypoints onto its known joint positions carries the target's keypoint onto the table
-(:func:`reach.agents.perception.target_from_readings`).
+arm's keypoints onto its known joint positions, fitted robustly over every frame of the
+episode so far, carries the target's keypoint onto the table
+(:class:`CameraRegistration`).
 """
 
 from __future__ import annotations
@@ -17,18 +18,72 @@ from typing import Any
 import numpy as np
 import torch
 
-from reach.agents.perception import PerceptionNet, lift_keypoints, target_from_readings
+from reach.agents.perception import (
+    PerceptionNet,
+    image_plane,
+    lift_keypoints,
+    robust_similarity,
+    weighted_median,
+)
 from reach.agents.teachers import state_vector
 from reach.sim.task import planar_chain
 
 
+class CameraRegistration:
+    """The camera registered to the arm over an episode's frames, as a real arm with joint
+    encoders does it: camera and target do not move in an episode, so every frame so far
+    adds the arm's keypoints (image plane) against its joint positions by forward kinematics
+    (table plane) to one robust similarity fit (:func:`robust_similarity`, weighted by each
+    keypoint's confidence), and the target is the confidence-weighted median of every
+    frame's target keypoint carried through that fit."""
+
+    def __init__(self, image_size: int, target_depth_ratio: float) -> None:
+        self.image_size, self.depth_ratio = image_size, target_depth_ratio
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode's frames."""
+        self.source: list[np.ndarray] = []
+        self.target: list[np.ndarray] = []
+        self.weights: list[np.ndarray] = []
+        self.targets: list[np.ndarray] = []
+        self.target_weights: list[float] = []
+
+    def add(self, pixels: np.ndarray, confidence: np.ndarray, arm_xy: np.ndarray) -> np.ndarray:
+        """Add one frame's keypoints ``(n + 2, 2)`` (base, joints, fingertip, target; pixels)
+        with their confidences ``(n + 2,)`` and the arm's positions ``(n + 1, 2)`` from the
+        readings; returns the target's table position from every frame so far."""
+        p = image_plane(pixels, self.image_size)
+        n1 = len(arm_xy)
+        self.source.append(p[:n1])
+        self.target.append(np.asarray(arm_xy, dtype=np.float64))
+        self.weights.append(np.asarray(confidence[:n1], dtype=np.float64))
+        self.targets.append(p[n1] * self.depth_ratio)
+        self.target_weights.append(float(confidence[n1]))
+        scale, rotation, shift = robust_similarity(
+            np.concatenate(self.source), np.concatenate(self.target), np.concatenate(self.weights)
+        )
+        table = scale * np.asarray(self.targets) @ rotation.T + shift
+        return weighted_median(table, np.asarray(self.target_weights))
+
+
+READINGS = ("joint_angles", "target_color", "step")
+"""What a modular policy reads of ``info``: the arm's joint readings, the target's colour as
+the task names it, and the episode's step (0 after a reset). Nothing else of the room."""
+
+
 class ModularPolicy:
     """``act(obs, info)``: find the keypoints in the image, lift them to a state, ask the
-    controller. ``last_keypoints`` and ``last_estimate`` keep the last frame's."""
+    controller. ``last_keypoints`` and ``last_estimate`` keep the last frame's.
+
+    ``net`` is a :class:`PerceptionNet` (keypoints without confidences) or a
+    :class:`reach.agents.heatmaps.HeatmapNet` (told the target's colour, with a confidence
+    per keypoint). With ``readings`` the camera is registered to the arm over the episode's
+    frames (:class:`CameraRegistration`)."""
 
     def __init__(
         self,
-        net: PerceptionNet,
+        net: Any,
         controller: Callable[[np.ndarray], np.ndarray],
         link_lengths: tuple[float, ...],
         target_depth_ratio: float,
@@ -36,22 +91,35 @@ class ModularPolicy:
     ) -> None:
         self.net, self.controller, self.readings = net.eval(), controller, readings
         self.link_lengths, self.depth_ratio = link_lengths, target_depth_ratio
+        self.registration = CameraRegistration(net.image_size, target_depth_ratio)
         self.last_estimate: np.ndarray | None = None
         self.last_keypoints: np.ndarray | None = None
+
+    def keypoints(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        """The named keypoints' pixels ``(n + 2, 2)`` and confidences ``(n + 2,)`` of one image."""
+        image = np.asarray(obs)[None]
+        if isinstance(self.net, PerceptionNet):
+            pixels = self.net.named_pixels(image)[0]
+            return pixels, np.ones(len(pixels))
+        color = np.asarray(info["target_color"], dtype=np.float32)[None]
+        pixels, confidence = self.net.locate(image, color)
+        return pixels[0], confidence[0]
 
     @torch.no_grad()
     def estimate(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """The state vector the controller acts on."""
-        pixels = self.net.named_pixels(np.asarray(obs)[None])
-        self.last_keypoints = pixels[0]
+        pixels, confidence = self.keypoints(obs, info)
+        self.last_keypoints = pixels
         size = self.net.image_size
         if not self.readings:
-            return lift_keypoints(pixels, size, self.link_lengths, self.depth_ratio)[0]
+            return lift_keypoints(pixels[None], size, self.link_lengths, self.depth_ratio)[0]
+        if int(info.get("step", 0)) == 0:
+            self.registration.reset()
         angles = np.asarray(info["joint_angles"], dtype=np.float64)
         arm = planar_chain(angles, self.link_lengths)
-        target = target_from_readings(pixels[0], size, arm, self.depth_ratio)
+        target = self.registration.add(pixels, confidence, arm)
         return state_vector(angles, arm[-1], target).astype(np.float64)
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> Any:
-        self.last_estimate = self.estimate(obs, info)
+        self.last_estimate = self.estimate(obs, {k: info[k] for k in READINGS if k in info})
         return self.controller(self.last_estimate[None].astype(np.float32))[0]

@@ -247,16 +247,65 @@ def lift_keypoints(
     )
 
 
-def similarity(source: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+def similarity(
+    source: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None
+) -> tuple[float, np.ndarray, np.ndarray]:
     """The 2-D similarity (scale, rotation, shift) that best maps ``source`` points onto
-    ``target`` points in least squares (Umeyama 1991)."""
-    mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
+    ``target`` points in (weighted) least squares (Umeyama 1991)."""
+    w = np.ones(len(source)) if weights is None else np.asarray(weights, dtype=np.float64)
+    w = w / max(float(w.sum()), 1e-12)
+    mu_s, mu_t = w @ source, w @ target
     s, t = source - mu_s, target - mu_t
-    u, sigma, vt = np.linalg.svd(t.T @ s)
+    u, sigma, vt = np.linalg.svd((t * w[:, None]).T @ s)
     d = np.diag([1.0, np.sign(np.linalg.det(u @ vt))])
     rotation = u @ d @ vt
-    scale = float(np.trace(np.diag(sigma) @ d) / max((s**2).sum(), 1e-12))
+    scale = float(np.trace(np.diag(sigma) @ d) / max(float(w @ (s**2).sum(axis=1)), 1e-12))
     return scale, rotation, mu_t - scale * rotation @ mu_s
+
+
+HUBER = 1.345
+"""Huber's constant (95% efficiency under Gaussian noise) for the robust camera fit, in
+units of the residuals' robust spread."""
+
+
+def robust_similarity(
+    source: np.ndarray,
+    target: np.ndarray,
+    weights: np.ndarray | None = None,
+    iterations: int = 10,
+    floor: float = 1e-3,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """:func:`similarity` by iteratively reweighted least squares with Huber weights: a
+    point whose residual exceeds :data:`HUBER` times the residuals' spread (1.4826 times
+    their median absolute deviation, at least ``floor``, in ``target``'s units) weighs in
+    inversely to its residual, so a few wrong keypoints (a missed joint, a peak on a
+    distractor) barely move the fit."""
+    prior = np.ones(len(source)) if weights is None else np.asarray(weights, dtype=np.float64)
+    w = prior.copy()
+    fit = similarity(source, target, w)
+    for _ in range(iterations):
+        scale, rotation, shift = fit
+        residual = np.linalg.norm(target - (scale * source @ rotation.T + shift), axis=1)
+        spread = max(1.4826 * float(np.median(residual)), floor)
+        r = residual / (HUBER * spread)
+        w = prior * np.where(r <= 1.0, 1.0, 1.0 / np.maximum(r, 1e-12))
+        fit = similarity(source, target, w)
+    return fit
+
+
+def weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Per-coordinate weighted median of ``values`` ``(N, D)`` with ``weights`` ``(N,)``: the
+    first value, in sorted order, at which the cumulative weight reaches half the total."""
+    values = np.asarray(values, dtype=np.float64)
+    w = np.maximum(np.asarray(weights, dtype=np.float64), 0.0)
+    if w.sum() <= 0:
+        w = np.ones(len(values))
+    out = np.empty(values.shape[1])
+    for d in range(values.shape[1]):
+        order = np.argsort(values[:, d], kind="stable")
+        cumulative = np.cumsum(w[order])
+        out[d] = values[order[np.searchsorted(cumulative, 0.5 * cumulative[-1])], d]
+    return out
 
 
 def target_from_readings(

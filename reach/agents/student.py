@@ -12,8 +12,13 @@ import torch
 from reach.agents.perception import PerceptionConfig, PerceptionNet
 
 
-def build_network(kwargs: dict[str, Any]) -> PerceptionNet:
-    """The network of :func:`reach.agents.transfer.network_arguments`."""
+def build_network(kwargs: dict[str, Any]) -> Any:
+    """The network of :func:`reach.agents.transfer.network_arguments`: a
+    :class:`PerceptionNet`, or a :class:`reach.agents.heatmaps.HeatmapNet`."""
+    if kwargs.get("network") == "heatmaps":
+        from reach.agents.heatmaps import HeatmapNet
+
+        return HeatmapNet(kwargs["image_size"], kwargs["n_joints"])
     perception = {**kwargs["perception"], "channels": tuple(kwargs["perception"]["channels"])}
     return PerceptionNet(
         kwargs["image_size"], kwargs["n_joints"], PerceptionConfig(**perception), kwargs["actions"]

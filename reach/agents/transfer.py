@@ -21,7 +21,13 @@ import numpy as np
 from reach.agents.perception import PerceptionConfig
 
 POLICIES: tuple[str, ...] = ("student", "modular", "modular-readings")
-"""The policies a transfer run offers (``reach eval --policy``)."""
+"""The policies a transfer run of the ``keypoints`` network offers (``reach eval --policy``)."""
+HEATMAP_POLICIES: tuple[str, ...] = ("modular-readings", "modular")
+"""The policies a run of the ``heatmaps`` network offers (it has no action head), its
+default first."""
+NETWORKS: tuple[str, ...] = ("keypoints", "heatmaps")
+PERCEPTION_KEYS: tuple[str, ...] = ("network", "image_size", "n_joints", "conditioning")
+"""What a heatmaps checkpoint must share with the run that loads it (kept beside its weights)."""
 
 
 @dataclass(frozen=True)
@@ -29,6 +35,10 @@ class TransferConfig:
     """The sim-to-real pipeline: a teacher that sees the true state, a perception network
     fitted on rendered frames, and a pixel student distilled from the teacher by DAgger."""
 
+    network: Literal["keypoints", "heatmaps"] = "keypoints"
+    """keypoints: soft-argmax keypoints with state and action heads (student, modular,
+    modular-readings); heatmaps: the encoder-decoder told the target's colour, a confidence
+    per keypoint (modular-readings, modular; no DAgger)."""
     actions: Literal["discrete", "continuous"] = "discrete"
     """Teacher's and student's actions: Zhang et al.'s joint steps, or changes in [-1, 1]."""
     teacher: str = "oracle"
@@ -80,6 +90,13 @@ class TransferConfig:
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
+        if self.network not in NETWORKS:
+            raise ValueError(f"transfer.network: {' or '.join(NETWORKS)}, got {self.network!r}")
+        if self.network == "heatmaps" and self.dagger_rounds:
+            raise ValueError(
+                "transfer.dagger_rounds: the heatmaps network has no student to drive DAgger; "
+                "set --transfer.dagger-rounds 0"
+            )
         if self.actions not in ("discrete", "continuous"):
             raise ValueError(f"transfer.actions: discrete or continuous, got {self.actions!r}")
         for name in ("rooms", "frames_per_room", "updates", "batch_size", "dagger_frames"):
@@ -105,6 +122,13 @@ class TransferConfig:
 
 def network_arguments(image_size: int, n_joints: int, cfg: TransferConfig) -> dict[str, Any]:
     """What builds a transfer run's network (the student's and the modular policy's)."""
+    if cfg.network == "heatmaps":
+        return {
+            "network": "heatmaps",
+            "image_size": image_size,
+            "n_joints": n_joints,
+            "conditioning": "target_color",
+        }
     actions = 3 * n_joints if cfg.discrete else n_joints
     return {
         "image_size": image_size,
@@ -113,6 +137,11 @@ def network_arguments(image_size: int, n_joints: int, cfg: TransferConfig) -> di
         "actions": actions,
         "discrete": cfg.discrete,
     }
+
+
+def policies_of(transfer: dict[str, Any]) -> tuple[str, ...]:
+    """The policies a transfer run offers, from its configuration's ``transfer`` fields."""
+    return HEATMAP_POLICIES if transfer.get("network", "keypoints") == "heatmaps" else POLICIES
 
 
 def as_state_batch(states: np.ndarray) -> np.ndarray:

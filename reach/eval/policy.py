@@ -40,14 +40,18 @@ def load_agent(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) 
 
 def default_policy(config: dict[str, Any]) -> str:
     """The policy ``reach eval`` scores when none is named."""
-    return "student" if config["agent"] == "transfer" else "greedy"
+    if config["agent"] != "transfer":
+        return "greedy"
+    from reach.agents.transfer import policies_of
+
+    return policies_of(config["transfer"])[0]
 
 
 def check_policy(config: dict[str, Any], policy: str | None) -> str:
     """``policy`` (or the run's default) if the run offers it, else a clear refusal."""
-    from reach.agents.transfer import POLICIES
+    from reach.agents.transfer import policies_of
 
-    offered = POLICIES if config["agent"] == "transfer" else ("greedy",)
+    offered = policies_of(config["transfer"]) if config["agent"] == "transfer" else ("greedy",)
     chosen = policy or default_policy(config)
     if chosen not in offered:
         raise ValueError(f"policy: a {config['agent']} run offers {', '.join(offered)}; got {chosen!r}")
@@ -70,12 +74,33 @@ def policy_for(
         from reach.training.config import agent_config_from, task_joints
 
         torch.set_num_threads(1)
-        net = build_network(
-            network_arguments(config["image_size"], task_joints(config["task"]), agent_config_from(config))
+        arguments = network_arguments(
+            config["image_size"], task_joints(config["task"]), agent_config_from(config)
         )
-        load_into(net, load_checkpoint(Path(checkpoint))["agent_state"].get("net"), checkpoint)
+        net = build_network(arguments)
+        saved = load_checkpoint(Path(checkpoint))["agent_state"]
+        check_perception(saved.get("perception"), arguments, checkpoint)
+        load_into(net, saved.get("net"), checkpoint)
         _AGENTS[key] = net
     return transfer_policy(_AGENTS[key], config, chosen)
+
+
+def check_perception(saved: dict[str, Any] | None, arguments: dict[str, Any], path: str) -> None:
+    """Refuse, in one line, a perception checkpoint made for another image size, task (joint
+    count) or conditioning: their weights may have the same shapes and still be wrong."""
+    if arguments.get("network") != "heatmaps":
+        return
+    from reach.agents.transfer import PERCEPTION_KEYS
+    from reach.training.checkpoint import CheckpointError
+
+    saved = saved or {}
+    diffs = [
+        f"{k} {saved.get(k)!r}, not {arguments[k]!r}" for k in PERCEPTION_KEYS if saved.get(k) != arguments[k]
+    ]
+    if diffs:
+        raise CheckpointError(
+            f"checkpoint {path} is a perception network for another set-up: {'; '.join(diffs)}"
+        )
 
 
 def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:

@@ -30,7 +30,7 @@ from typing import Literal
 
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
-from reach.agents.transfer import POLICIES, TransferConfig
+from reach.agents.transfer import TransferConfig, policies_of
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
 from reach.eval.report import ReportConfig, read_eval, worst_episodes, write_report
@@ -147,7 +147,9 @@ def run_study(cfg: StudyConfig) -> list[Path]:
             except CheckpointError as exc:
                 raise CheckpointError(f"{exc}; use another --out, or remove {run}") from exc
             finished = state is not None and is_finished(train_cfg, state)
-            policies = POLICIES if agent == "transfer" else (None,)
+            policies = (
+                policies_of({"network": train_cfg.transfer.network}) if agent == "transfer" else (None,)
+            )
             plan.append((train_cfg, eval_domains, finished, policies))
     cfg.out.mkdir(parents=True, exist_ok=True)
     evals = []

@@ -12,7 +12,7 @@ from reach.sim.common import RenderedEnv, bounded_space, continuous_actions, pix
 from reach.sim.model import CAMERA, build_model
 from reach.sim.physics import ArmPhysics
 from reach.sim.render import Renderer
-from reach.vision.domains import RenderTarget, make_renderer
+from reach.vision.domains import RenderTarget, make_renderer, nominal_target_color
 
 
 class ReachEnv(RenderedEnv):
@@ -35,7 +35,9 @@ class ReachEnv(RenderedEnv):
     Episodes end with ``terminated`` when the fingertip comes within ``success_radius``
     (0.07 m by default: the radius of the target disc)
     of the target centre, and ``truncated`` at ``max_steps``. ``info`` carries
-    ``distance``, ``success``, ``joint_angles``, ``fingertip`` and ``target``.
+    ``distance``, ``success``, ``joint_angles``, ``fingertip``, ``target`` and
+    ``target_color`` (the target's nominal RGB in the episode's room: how the task names its
+    goal, :func:`reach.vision.domains.nominal_target_color`) and ``step`` (0 after a reset).
     """
 
     def __init__(
@@ -154,4 +156,6 @@ class ReachEnv(RenderedEnv):
             "joint_angles": self.physics.joint_angles(),
             "fingertip": self.physics.fingertip_xy(),
             "target": self.physics.target_xy(),
+            "target_color": nominal_target_color(self._renderer),
+            "step": self._steps,
         }

@@ -29,7 +29,7 @@ import torch
 
 from reach.agents.runtime import set_threads
 from reach.agents.student import build_network
-from reach.agents.transfer import network_arguments
+from reach.agents.transfer import PERCEPTION_KEYS, network_arguments, policies_of
 from reach.eval.rollout import rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import abandon, progress_bar
@@ -76,7 +76,8 @@ class Distillation:
         """Run the stages not yet done; returns the last evaluation."""
         cfg, tcfg = self.cfg, self.tcfg
         print(
-            f"reach train: transfer on {cfg.task}/{cfg.domain} ({tcfg.actions} actions, "
+            f"reach train: transfer ({tcfg.network}) on {cfg.task}/{cfg.domain} at {cfg.image_size} px "
+            f"({tcfg.actions} actions, "
             f"teacher {tcfg.teacher}), "
             f"{tcfg.rooms} rooms, {tcfg.dagger_rounds} DAgger rounds, {self.threads} torch thread(s)"
             + (f"; resuming after stage {self.stage}" if self.stage else "")
@@ -221,6 +222,8 @@ class Distillation:
     def save(self, step: int, fit_state: dict[str, Any] | None = None) -> None:
         """A checkpoint after the finished stages (and within the stage whose fit stopped)."""
         agent_state = {"net": self.net.state_dict(), "stage": self.stage, "round_nets": self.round_nets}
+        if self.arguments.get("network") == "heatmaps":  # what the weights were made for
+            agent_state["perception"] = {k: self.arguments[k] for k in PERCEPTION_KEYS}
         if fit_state is not None:
             agent_state["fit"] = fit_state
         payload = {
@@ -251,7 +254,7 @@ class Distillation:
         out = {}
         try:
             seeds = range(EVAL_SEED_BASE, EVAL_SEED_BASE + cfg.eval_episodes)
-            for kind in ("student", "modular"):
+            for kind in policies_of(cfg.to_json()["transfer"])[:2]:
                 act = transfer_policy(self.net, cfg.to_json(), kind)
                 summary = success_summary(rollout(env, act, seeds))
                 out.update({f"{kind}_{k}": v for k, v in summary.items()})

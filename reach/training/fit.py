@@ -1,7 +1,8 @@
 """The supervised fit of a perception network on labelled frames: state regression, the named
 keypoints (their soft-argmax positions and their maps against a Gaussian at each label),
-and for a student the teacher's actions, under colour jitter and a small random shift, with Adam on
-a cosine learning-rate schedule (``torch.optim.lr_scheduler.CosineAnnealingLR``)."""
+and for a student the teacher's actions (for the heatmaps network, its maps alone), under
+colour jitter and a small random shift, with Adam on a cosine learning-rate schedule
+(``torch.optim.lr_scheduler.CosineAnnealingLR``)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from reach.agents import heatmaps
+from reach.agents.heatmaps import HeatmapNet
 from reach.agents.perception import KEYPOINT_WEIGHT, PerceptionNet, heatmap_loss, keypoint_loss, state_loss
 from reach.agents.runtime import adam
 from reach.training.supervised import Frames
@@ -61,15 +64,19 @@ class FitStoppedError(Exception):
 
 
 def batch_losses(
-    net: PerceptionNet,
+    net: PerceptionNet | HeatmapNet,
     batch: torch.Tensor,
     states: torch.Tensor,
     actions: torch.Tensor,
     pixels: torch.Tensor,
     discrete: bool,
+    colors: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
     """The losses of one augmented batch: state, keypoints and heatmaps against the
-    (shifted) keypoint ``pixels``, and the teacher's actions when the net has an action head."""
+    (shifted) keypoint ``pixels``, and the teacher's actions when the net has an action head;
+    for a :class:`HeatmapNet` (given each frame's target ``colors``) its heatmaps alone."""
+    if isinstance(net, HeatmapNet):
+        return {"heatmap": heatmaps.heatmap_loss(net, net(batch, colors), pixels)}
     predicted, out, points = net(batch)
     losses = {
         "state": state_loss(predicted, states, net.n_joints),
@@ -82,7 +89,7 @@ def batch_losses(
 
 
 def fit(
-    net: PerceptionNet,
+    net: PerceptionNet | HeatmapNet,
     frames: Frames,
     cfg: FitConfig,
     seed: int,
@@ -110,19 +117,16 @@ def fit(
     states = torch.from_numpy(frames.states)
     actions = torch.from_numpy(frames.actions)
     pixels = torch.from_numpy(frames.pixels)
+    colors = torch.from_numpy(frames.colors)
+    weights = {"state": 1.0, "keypoints": KEYPOINT_WEIGHT, "heatmap": 1.0, "action": cfg.action_weight}
     recent: list[dict[str, float]] = []
     net.train()
     for i in range(first, cfg.updates):
         idx = torch.randint(len(frames), (cfg.batch_size,), generator=generator)
         batch, shift = augment(images[idx], cfg, generator)
         moved = pixels[idx] + shift[:, None, :]
-        losses = batch_losses(net, batch, states[idx], actions[idx], moved, discrete)
-        loss = (
-            losses["state"]
-            + KEYPOINT_WEIGHT * losses["keypoints"]
-            + losses["heatmap"]
-            + cfg.action_weight * losses.get("action", 0.0)
-        )
+        losses = batch_losses(net, batch, states[idx], actions[idx], moved, discrete, colors[idx])
+        loss = sum(weights[k] * v for k, v in losses.items())
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()

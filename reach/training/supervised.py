@@ -39,7 +39,8 @@ class Frames:
     """Labelled frames: images ``(N, H, W, 3)`` uint8, true states ``(N, 2n + 4)``, the
     teacher's actions (``(N,)`` ints or ``(N, n)`` floats), each frame's episode index, the
     pixel positions ``(N, n + 2, 2)`` (x right, y down) of the arm's joints, fingertip and
-    the target in the frame's camera, and per episode whether it succeeded."""
+    the target in the frame's camera, per episode whether it succeeded, and each frame's
+    target colour."""
 
     images: np.ndarray
     states: np.ndarray
@@ -47,6 +48,8 @@ class Frames:
     episode: np.ndarray
     pixels: np.ndarray
     success: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    colors: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.float32))
+    """Each frame's target colour as the task names it (``info["target_color"]``)."""
 
     def __len__(self) -> int:
         return len(self.images)
@@ -61,6 +64,7 @@ class Frames:
             np.concatenate([self.episode, other.episode + offset]),
             np.concatenate([self.pixels, other.pixels]),
             np.concatenate([self.success, other.success]),
+            np.concatenate([self.colors, other.colors]),
         )
 
 
@@ -156,7 +160,7 @@ def collect_chunk(chunk: Chunk) -> Frames:
     size = kwargs["image_size"]
     cap = len(chunk.seeds) * chunk.frames
     images = np.empty((cap, size, size, 3), dtype=np.uint8)
-    states, labels, owners, successes, pixels = [], [], [], [], []
+    states, labels, owners, successes, pixels, colors = [], [], [], [], [], []
     policy = None if chunk.student is None else _student_policy(chunk.student)
     kept_shape = (env.unwrapped.physics.n_joints + 2, 2)
     n = 0
@@ -190,6 +194,7 @@ def collect_chunk(chunk: Chunk) -> Frames:
         labels.extend(seen_labels[i] for i in keep)
         pixels.extend(seen_pixels[i] for i in keep)
         owners.extend([e] * len(keep))
+        colors.extend([info["target_color"]] * len(keep))  # one room per episode
     return Frames(
         images[:n],
         np.array(states, dtype=np.float32),
@@ -197,6 +202,7 @@ def collect_chunk(chunk: Chunk) -> Frames:
         np.array(owners),
         np.array(pixels, dtype=np.float32).reshape(-1, *kept_shape),
         np.array(successes),
+        np.array(colors, dtype=np.float32).reshape(-1, 3),
     )
 
 
@@ -274,6 +280,7 @@ def collect_frames(
         np.concatenate([p.episode + o for p, o in zip(parts, offsets, strict=True)]),
         np.concatenate([p.pixels for p in parts]),
         np.concatenate([p.success for p in parts]),
+        np.concatenate([p.colors for p in parts]),
     )
 
 

@@ -216,6 +216,12 @@ class AppearanceSpec:
     camera: CameraSpec = field(default_factory=CameraSpec)
     distractors: DistractorSpec = field(default_factory=DistractorSpec)
     effects: EffectsSpec = field(default_factory=EffectsSpec)
+    solvable: bool = field(
+        default=False,
+        metadata={
+            "doc": "draw each episode's room again until it meets the solvability rule (reach.vision.rule)"
+        },
+    )
 
     def needs_shadows(self) -> bool:
         """Whether any episode may cast shadows (the GL context must allocate a shadow map)."""
@@ -229,7 +235,7 @@ class AppearanceSpec:
 
 def appearance_groups() -> list[str]:
     """The groups of an appearance spec (``colors``, ``table_texture``, ..., ``effects``)."""
-    return [f.name for f in dataclasses.fields(AppearanceSpec) if f.name != "name"]
+    return [f.name for f in dataclasses.fields(AppearanceSpec) if f.name not in ("name", "solvable")]
 
 
 def differing_groups(spec: AppearanceSpec) -> list[str]:

@@ -23,6 +23,10 @@ Tobin et al. 2017 (many distinct textures, distractors, camera randomisation):
 - the camera's image: brightness, contrast, gamma, hue, saturation, vignetting, blur,
   read and shot noise, and JPEG at qualities 30-100.
 
+Every room is drawn again until it meets the solvability rule (:mod:`reach.vision.rule`):
+no arm part or distractor of the target's colour, no strong colour cast, a target that
+stands out from the table under it.
+
 The values of ``wood`` (the ``realistic`` table) and the unseen rooms' texture kinds
 (:data:`reach.vision.textures.HELD_OUT_KINDS`) are never drawn.
 """
@@ -94,4 +98,5 @@ BROAD = AppearanceSpec(
         shot_noise=span(0.0, 0.5),
         jpeg_quality=span(30.0, 100.0),
     ),
+    solvable=True,
 )

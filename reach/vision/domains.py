@@ -11,6 +11,9 @@ Every env asks :func:`make_renderer` for its renderer; the task never branches o
 - ``realistic``, ``dim-room``, ``moved-camera``: fixed evaluation presets.
 - ``unseen-00`` ... ``unseen-19``: fixed test rooms of a generator no training uses
   (:mod:`reach.vision.unseen`); ``unseen`` in a list of domains stands for all of them.
+- ``validation-00`` ... ``validation-11``: fixed rooms of a generator of their own for
+  choosing designs and settings (:mod:`reach.vision.validation`); ``validation`` stands for
+  all of them.
 - a path to a ``.yaml``/``.yml``/``.toml`` appearance file.
 - ``readings:WORLD`` or ``readings:WORLD:NOISE``: the world is rendered in domain WORLD,
   and the agent is fed synthetic images drawn from the arm's joint readings (plus
@@ -45,15 +48,19 @@ from reach.vision.appearance import (
     sample,
     with_canonical,
 )
-from reach.vision.apply import ModelHandles, apply, camera_sees
+from reach.vision.apply import ModelHandles, camera_sees
 from reach.vision.effects import CameraEffects
 from reach.vision.presets import PRESETS
+from reach.vision.rule import ContrastProbe, draw_solvable
 from reach.vision.synthetic import SyntheticRenderer
 from reach.vision.unseen import UNSEEN, UNSEEN_GROUP
+from reach.vision.validation import VALIDATION, VALIDATION_GROUP
 
 READINGS = "readings"
 CANONICAL_MARK = "~"
 APPEARANCE_SUFFIXES = (".yaml", ".yml", ".toml")
+ROOM_GROUPS = {UNSEEN_GROUP: UNSEEN, VALIDATION_GROUP: VALIDATION}
+"""Names that stand for every room of a fixed-room generator in a list of domains."""
 VIEW_TRIES = 100
 """Camera redraws of a ``keep_in_view`` spec before it falls back to the scene's camera."""
 
@@ -89,19 +96,28 @@ class DomainRenderer:
         self.mujoco = MujocoRenderer(target.model, target.data, settings)
         self.handles = ModelHandles(target.model)
         self.effects: CameraEffects | None = None
+        self.sampled: Sampled | None = None
+        self.redraws = 0
+        """Rooms of the last reset that broke the solvability rule before the one shown."""
         slots = ("table_texture", "background_texture")
         self.patterned = frozenset(key for key in slots if set(getattr(spec, key).kinds) - {"solid"})
 
     def reset(self, rng: np.random.Generator) -> None:
-        """Sample this episode's appearance and write it into the model."""
-        sampled = sample(self.spec, rng, self.physics.target_xy())
-        if self.spec.camera.keep_in_view:
-            sampled = self._in_view(sampled)
-        changed = apply(self.handles, sampled, self.patterned)
-        self.physics.forward()  # camera and lights moved
-        self.mujoco.upload_textures(changed)
+        """Sample this episode's appearance and write it into the model; a ``solvable`` spec
+        draws again (from the same stream) until the room meets the rule."""
+        probe = ContrastProbe(self.physics, self.mujoco, self.handles, self.patterned)
+        if self.spec.solvable:
+            sampled, self.redraws = draw_solvable(lambda: self._draw(rng), probe, self.spec.name)
+        else:
+            sampled = self._draw(rng)
+        probe.write(sampled)
+        self.sampled = sampled
         effects = CameraEffects(sampled.effects, np.random.default_rng(sampled.noise_seed))
         self.effects = effects if effects.active else None
+
+    def _draw(self, rng: np.random.Generator) -> Sampled:
+        sampled = sample(self.spec, rng, self.physics.target_xy())
+        return self._in_view(sampled) if self.spec.camera.keep_in_view else sampled
 
     def _in_view(self, sampled: Sampled) -> Sampled:
         """``sampled`` with its camera redrawn (from a stream of the episode's own, at most
@@ -164,6 +180,20 @@ class ReadingsRenderer:
     def close(self) -> None:
         """Free the world renderer's resources."""
         self.world.close()
+
+
+CANONICAL_TARGET = np.array(AppearanceSpec().colors.target.low)
+
+
+def nominal_target_color(renderer: Renderer) -> np.ndarray:
+    """The target's nominal colour in a renderer's current room: the albedo of
+    ``colors.target`` (what a user names, "reach the red disc"), not how the camera shows it.
+    The canonical look's for renderers without an appearance (``sim``, ``synthetic``)."""
+    if isinstance(renderer, ReadingsRenderer):
+        return nominal_target_color(renderer.world)
+    sampled = getattr(renderer, "sampled", None)
+    color = sampled.colors["target"] if sampled is not None else CANONICAL_TARGET
+    return np.asarray(color, dtype=np.float32).copy()
 
 
 def _need_arm(target: RenderTarget, name: str) -> ArmPhysics:
@@ -249,11 +279,12 @@ def appearance_of(name: str) -> AppearanceSpec:
 def expand_domains(names: list[str]) -> list[str]:
     """``names`` with each ``BASE~*`` replaced by one ``BASE~GROUP`` per appearance group in
     which BASE differs from the canonical look (``realistic~*``: ``realistic~colors``, ...),
-    and ``unseen`` by every unseen test room (``unseen-00``, ...)."""
+    ``unseen`` by every unseen test room (``unseen-00``, ...) and ``validation`` by every
+    validation room."""
     out: list[str] = []
     for name in names:
-        if name == UNSEEN_GROUP:
-            out.extend(UNSEEN)
+        if name in ROOM_GROUPS:
+            out.extend(ROOM_GROUPS[name])
             continue
         split = split_canonical(name)
         if split is None or split[1] != ["*"]:

@@ -1,9 +1,10 @@
 """Textures cut from photographs: the sample images that scikit-image ships inside its
 wheel (nothing is downloaded), cropped, turned and recoloured per episode.
 
-Two disjoint sets: :data:`TRAINING_PHOTOS` for the randomised training rooms (texture kind
+Disjoint sets: :data:`TRAINING_PHOTOS` for the randomised training rooms (texture kind
 ``photo``) and :data:`HELD_OUT_PHOTOS`, used only by the unseen evaluation rooms (kind
-``photo-held-out``), so that no test-room texture was ever seen in training.
+``photo-held-out``), so that no test-room texture was ever seen in training; a third,
+:data:`VALIDATION_PHOTOS`, only for the validation rooms (kind ``photo-validation``).
 """
 
 from __future__ import annotations
@@ -38,6 +39,15 @@ HELD_OUT_PHOTOS: tuple[str, ...] = (
     "clock_motion.png",
     "color.png",
 )
+
+VALIDATION_PHOTOS: tuple[str, ...] = (
+    "horse.png",
+    "microaneurysms.png",
+    "phantom.png",
+    "logo.png",
+    "chessboard_RGB.png",
+)
+"""Photographs only the validation rooms use (kind ``photo-validation``)."""
 
 
 def photo_folder() -> Path:

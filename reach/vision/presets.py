@@ -13,6 +13,7 @@ rooms (:mod:`reach.vision.unseen`) come from a generator of their own.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -30,7 +31,9 @@ from reach.vision.appearance import (
     span,
 )
 from reach.vision.broad import BROAD
+from reach.vision.rooms import Chained
 from reach.vision.unseen import UNSEEN
+from reach.vision.validation import VALIDATION
 
 CANONICAL = AppearanceSpec(name="sim")
 
@@ -197,6 +200,10 @@ MOVED_CAMERA = dataclasses.replace(
     camera=CameraSpec(pos_offset=fixed(0.15, -0.10, 0.2), rot_offset=fixed(5.0, -4.0, 8.0), fovy=fixed(55.0)),
 )
 
-PRESETS: dict[str, AppearanceSpec] = {
-    spec.name: spec for spec in (RANDOMIZED, RANDOMIZED_WIDE, BROAD, REALISTIC, DIM_ROOM, MOVED_CAMERA)
-} | UNSEEN
+PRESETS: Mapping[str, AppearanceSpec] = Chained(
+    {spec.name: spec for spec in (RANDOMIZED, RANDOMIZED_WIDE, BROAD, REALISTIC, DIM_ROOM, MOVED_CAMERA)},
+    UNSEEN,
+    VALIDATION,
+)
+"""Every named appearance: the presets, then the unseen and the validation rooms (those
+generated when first read)."""

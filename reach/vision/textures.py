@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from reach.vision.photos import HELD_OUT_PHOTOS, TRAINING_PHOTOS, photo_texture
+from reach.vision.photos import HELD_OUT_PHOTOS, TRAINING_PHOTOS, VALIDATION_PHOTOS, photo_texture
 
 TEXTURE_KINDS: tuple[str, ...] = (
     "solid",
@@ -20,10 +20,16 @@ TEXTURE_KINDS: tuple[str, ...] = (
     "dots",
     "tiles",
     "photo-held-out",
+    "waves",
+    "cells",
+    "speckle",
+    "photo-validation",
 )
 HELD_OUT_KINDS: tuple[str, ...] = ("marble", "plaid", "dots", "tiles", "photo-held-out")
 """The kinds only the unseen evaluation rooms draw (:mod:`reach.vision.unseen`): no
 training preset may use them."""
+VALIDATION_KINDS: tuple[str, ...] = ("waves", "cells", "speckle", "photo-validation")
+"""The kinds only the validation rooms draw (:mod:`reach.vision.validation`)."""
 
 
 def make_texture(
@@ -42,7 +48,9 @@ def make_texture(
             ``photo`` (a recoloured crop of a training photograph,
             :func:`reach.vision.photos.photo_texture`), or one of :data:`HELD_OUT_KINDS`:
             ``marble`` (veins), ``plaid``, ``dots``, ``tiles`` (with grout) and
-            ``photo-held-out`` (the held-out photographs).
+            ``photo-held-out`` (the held-out photographs); or one of
+            :data:`VALIDATION_KINDS`: ``waves`` (two crossed sines), ``cells`` (Voronoi
+            cells of random shades), ``speckle`` and ``photo-validation``.
         size: ``(height, width)`` of the texture in pixels.
         color1: first colour, RGB in [0, 1].
         color2: second colour, RGB in [0, 1].
@@ -75,8 +83,8 @@ def make_texture(
         rings = np.sqrt((xx - cx) ** 2 + ((yy - cy) * 0.25) ** 2) / period
         grain = cv2.resize(rng.random((8, 64)).astype(np.float32), (w, h), interpolation=cv2.INTER_CUBIC)
         mix = (0.5 + 0.5 * np.sin(2 * np.pi * (rings + 0.6 * grain))) ** 2
-    elif kind in ("photo", "photo-held-out"):
-        names = TRAINING_PHOTOS if kind == "photo" else HELD_OUT_PHOTOS
+    elif kind in ("photo", "photo-held-out", "photo-validation"):
+        names = {"photo": TRAINING_PHOTOS, "photo-held-out": HELD_OUT_PHOTOS}.get(kind, VALIDATION_PHOTOS)
         return (photo_texture(names, size, c1, c2, scale, rng).clip(0, 1) * 255).round().astype(np.uint8)
     elif kind == "marble":
         angle = rng.uniform(0, np.pi)
@@ -95,6 +103,21 @@ def make_texture(
         mix = shade[(yy // period).astype(int), (xx // period).astype(int)]
         grout = ((xx % period) < 1.0) | ((yy % period) < 1.0)
         mix = np.where(grout, 1.0, mix).astype(np.float32)
+    elif kind == "waves":
+        a1, a2 = rng.uniform(0, np.pi, size=2)
+        t1 = xx * np.cos(a1) + yy * np.sin(a1)
+        t2 = xx * np.cos(a2) + yy * np.sin(a2)
+        mix = 0.5 + 0.25 * (np.sin(2 * np.pi * t1 / period) + np.sin(2 * np.pi * t2 / (1.7 * period)))
+    elif kind == "cells":
+        n = max(2, int((h * w) / period**2))
+        seeds = rng.uniform(0, 1, size=(n, 2)).astype(np.float32) * np.array([w, h], np.float32)
+        shade = rng.uniform(0.0, 1.0, size=n).astype(np.float32)
+        d = (xx[..., None] - seeds[:, 0]) ** 2 + (yy[..., None] - seeds[:, 1]) ** 2
+        mix = shade[np.argmin(d, axis=-1)]
+    elif kind == "speckle":
+        specks = rng.random((h, w)) < 0.08
+        mix = cv2.GaussianBlur(specks.astype(np.float32), (0, 0), max(0.5, period / 16)).clip(0, 1)
+        mix = mix / max(float(mix.max()), 1e-6)
     else:
         raise ValueError(f"texture kind: unknown {kind!r}; valid: {', '.join(TEXTURE_KINDS)}")
     img = c1[None, None] * (1 - mix[..., None]) + c2[None, None] * mix[..., None]

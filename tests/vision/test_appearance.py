@@ -102,6 +102,7 @@ NOT_COMPARED = {
     "lighting.shadow_chance": "read only with shadows on, which randomized never has",
     "lighting.shadow_size": "a render setting (the shadow map's resolution), not a value of the room",
     "camera.keep_in_view": "a sampling rule, not a value of the room",
+    "solvable": "a sampling rule (the solvability rule), not a value of the room",
 }
 
 

@@ -116,7 +116,7 @@ SPEC_VARIANTS = [
 def _all_leaf_paths() -> set[str]:
     paths = set()
     for f in dataclasses.fields(AppearanceSpec):
-        if f.name == "name":
+        if f.name in ("name", "solvable"):  # a label; a sampling rule (tests/vision/test_rule.py)
             continue
         sub = getattr(CANONICAL, f.name)
         paths |= {f"{f.name}.{g.name}" for g in dataclasses.fields(sub)}

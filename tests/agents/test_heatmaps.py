@@ -1,0 +1,182 @@
+"""Tier 1-3: the keypoint network that sees the whole arm, its decoding, the camera
+registered over an episode's frames, the target colour reaching the policy, and the refusal
+of a perception checkpoint made for another set-up."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from reach.agents.heatmaps import HeatmapNet, decode, heatmap_loss, levels_for
+from reach.agents.modular import READINGS, CameraRegistration, ModularPolicy
+from reach.agents.perception import image_plane, robust_similarity, weighted_median
+
+
+def test_decode_takes_one_of_two_peaks_never_their_mean() -> None:
+    logits = torch.full((1, 2, 16, 16), -20.0)
+    logits[0, 0, 3, 2] = logits[0, 0, 12, 13] = 10.0  # two equal peaks far apart
+    logits[0, 0, 12, 13] = 10.5
+    logits[0, 1, 5, 5] = logits[0, 1, 5, 6] = 10.0  # one peak split over two cells
+    cells, confidence = decode(logits)
+    np.testing.assert_allclose(cells[0, 0].numpy(), [13.0, 12.0], atol=1e-4)
+    np.testing.assert_allclose(cells[0, 1].numpy(), [5.5, 5.0], atol=1e-4)
+    # the first map's mass is shared by its two peaks: the confidence says so
+    assert confidence[0, 0] == pytest.approx(np.exp(0.5) / (1 + np.exp(0.5)), abs=1e-3)
+    assert confidence[0, 1] == pytest.approx(1.0, abs=1e-4)
+
+
+def test_decode_at_the_border_weighs_only_cells_inside() -> None:
+    logits = torch.full((1, 1, 8, 8), -20.0)
+    logits[0, 0, 0, 0] = 10.0
+    cells, confidence = decode(logits)
+    np.testing.assert_allclose(cells[0, 0].numpy(), [0.0, 0.0], atol=1e-4)
+    assert confidence[0, 0] == pytest.approx(1.0, abs=1e-4)
+
+
+@pytest.mark.parametrize(("size", "levels", "cells"), [(64, 3, 32), (96, 4, 48), (128, 4, 32), (160, 4, 40)])
+def test_the_encoder_reaches_a_small_bottleneck_and_maps_are_half_a_64_pixel_image_or_finer(
+    size: int, levels: int, cells: int
+) -> None:
+    assert levels_for(size) == levels
+    net = HeatmapNet(size, 3)
+    logits = net(torch.zeros(2, size, size, 3, dtype=torch.uint8), torch.zeros(2, 3))
+    assert logits.shape == (2, 5, cells, cells) and net.map_size == cells
+    assert size / cells * 64 / size <= 2.0  # a map cell is at most 2 px of a 64-px image
+
+
+def test_bad_image_sizes_are_refused_naming_the_size() -> None:
+    with pytest.raises(ValueError, match="image_size: at least 64"):
+        HeatmapNet(48, 3)
+    with pytest.raises(ValueError, match="multiple of 16"):
+        HeatmapNet(100, 3)
+
+
+def test_the_target_colour_changes_the_maps() -> None:
+    torch.manual_seed(0)
+    net = HeatmapNet(64, 3)
+    images = torch.randint(0, 255, (1, 64, 64, 3), dtype=torch.uint8)
+    red = net(images, torch.tensor([[0.9, 0.1, 0.1]]))
+    blue = net(images, torch.tensor([[0.1, 0.1, 0.9]]))
+    assert not torch.allclose(red, blue)
+
+
+def test_a_fit_places_the_keypoints_of_a_drawn_dot_to_a_fraction_of_a_pixel() -> None:
+    """A dot of the named colour on noise, a second dot of another colour: the net given
+    the colour learns to find the named one."""
+    rng = np.random.default_rng(0)
+    torch.manual_seed(0)
+
+    def batch(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        images = rng.integers(0, 60, (n, 64, 64, 3)).astype(np.uint8)
+        colors = np.zeros((n, 3), np.float32)
+        pixels = np.zeros((n, 5, 2), np.float32)
+        for i in range(n):
+            a, b = rng.uniform(6, 58, 2), rng.uniform(6, 58, 2)
+            first = rng.random() < 0.5
+            named, other = ((255, 40, 40), (40, 40, 255)) if first else ((40, 40, 255), (255, 40, 40))
+            yy, xx = np.mgrid[0:64, 0:64] + 0.5
+            images[i][(xx - a[0]) ** 2 + (yy - a[1]) ** 2 <= 4] = named
+            images[i][(xx - b[0]) ** 2 + (yy - b[1]) ** 2 <= 4] = other
+            colors[i] = np.array(named) / 255
+            pixels[i] = a
+        return images, colors, pixels
+
+    net = HeatmapNet(64, 3)
+    opt = torch.optim.Adam(net.parameters(), 3e-3)
+    for _ in range(150):
+        images, colors, pixels = batch(16)
+        loss = heatmap_loss(
+            net, net(torch.from_numpy(images), torch.from_numpy(colors)), torch.from_numpy(pixels)
+        )
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    images, colors, pixels = batch(64)
+    found, confidence = net.locate(images, colors)
+    error = np.linalg.norm(found[:, 4] - pixels[:, 4], axis=1)
+    assert np.median(error) < 1.0, np.median(error)
+    assert confidence.shape == (64, 5) and np.all((confidence >= 0) & (confidence <= 1 + 1e-6))
+
+
+def _similarity(points: np.ndarray, scale: float, angle: float, shift: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return scale * points @ np.array([[c, -s], [s, c]]).T + shift
+
+
+def test_the_robust_fit_recovers_a_known_similarity_from_noisy_points_with_outliers() -> None:
+    rng = np.random.default_rng(3)
+    source = rng.uniform(-30, 30, (120, 2))
+    truth = (0.02, 0.7, np.array([0.1, -0.3]))
+    target = _similarity(source, *truth) + rng.normal(0, 0.002, (120, 2))
+    target[:15] += rng.uniform(-0.5, 0.5, (15, 2))  # one point in eight is far off
+    scale, rotation, shift = robust_similarity(source, target)
+    assert scale == pytest.approx(0.02, rel=0.01)
+    assert np.arctan2(rotation[1, 0], rotation[0, 0]) == pytest.approx(0.7, abs=0.01)
+    np.testing.assert_allclose(shift, truth[2], atol=0.005)
+    from reach.agents.perception import similarity
+
+    plain_scale, _, _ = similarity(source, target)
+    assert abs(plain_scale - 0.02) > abs(scale - 0.02)  # least squares alone is pulled off
+
+
+def test_weighted_median_by_hand() -> None:
+    values = np.array([[0.0, 5.0], [1.0, 6.0], [10.0, 7.0]])
+    np.testing.assert_allclose(weighted_median(values, np.array([1.0, 1.0, 1.0])), [1.0, 6.0])
+    np.testing.assert_allclose(weighted_median(values, np.array([0.1, 0.1, 5.0])), [10.0, 7.0])
+
+
+def test_the_registration_finds_the_target_over_frames_despite_bad_frames() -> None:
+    """Camera: a similarity from the table to the image; the arm moves, the target stays.
+    A quarter of the frames put the target keypoint on a distractor: the median ignores
+    them, and a frame's wrong joint barely moves the fit."""
+    rng = np.random.default_rng(1)
+    size, angle, scale, shift = 64, 0.4, 30.0, np.array([2.0, -1.0])
+    c, s = np.cos(angle), np.sin(angle)
+    rot = np.array([[c, -s], [s, c]])
+
+    def to_pixels(xy: np.ndarray) -> np.ndarray:
+        plane = scale * xy @ rot.T + shift
+        return np.stack([plane[:, 0] + size / 2, size / 2 - plane[:, 1]], axis=1)
+
+    target = np.array([0.3, 0.5])
+    reg = CameraRegistration(size, 1.0)
+    for t in range(20):
+        arm = np.cumsum(np.vstack([[0, 0], rng.uniform(-0.3, 0.3, (3, 2))]), axis=0)
+        pixels = to_pixels(np.vstack([arm, target[None]])) + rng.normal(0, 0.3, (5, 2))
+        if t % 4 == 1:
+            pixels[4] = to_pixels(np.array([[-0.5, -0.4]]))[0]  # a distractor
+        if t % 5 == 2:
+            pixels[2] += 8.0  # a missed joint
+        found = reg.add(pixels, np.ones(5), arm)
+    assert np.linalg.norm(found - target) < 0.02  # the noise alone is 1 cm a frame
+    np.testing.assert_allclose(image_plane(to_pixels(target[None]), size)[0], scale * rot @ target + shift)
+
+
+def test_the_policy_reads_only_the_readings_and_the_target_colour() -> None:
+    seen: list[dict] = []
+
+    class Net:
+        image_size = 64
+
+        def eval(self):
+            return self
+
+        def locate(self, images, colors):
+            seen.append({"colors": colors.copy()})
+            return np.tile(
+                np.array([[32.0, 32.0], [40, 32], [48, 32], [56, 32], [40, 40]]), (1, 1, 1)
+            ), np.ones((1, 5))
+
+    policy = ModularPolicy(Net(), lambda s: np.zeros((1, 1)), (0.36, 0.37, 0.23), 1.0, readings=True)
+    room = {"table": "wood", "target": np.array([0.1, 0.2]), "fingertip": np.zeros(2), "distance": 0.3}
+    info = {"joint_angles": np.zeros(3), "target_color": np.array([0.9, 0.1, 0.1]), "step": 0, **room}
+    policy(np.zeros((64, 64, 3), np.uint8), info)
+    np.testing.assert_allclose(seen[-1]["colors"], [[0.9, 0.1, 0.1]], atol=1e-6)
+    assert set(READINGS) == {"joint_angles", "target_color", "step"}
+    # the true target in info does not reach the estimate: the same call with only the
+    # readings gives the same state, and the target is the keypoint's, not info's
+    first = policy.last_estimate.copy()
+    policy(np.zeros((64, 64, 3), np.uint8), {k: info[k] for k in READINGS})
+    np.testing.assert_allclose(policy.last_estimate, first)
+    assert not np.allclose(first[-2:], room["target"])
