@@ -7,9 +7,8 @@ Why this shape:
 - the encoder halves the image until it is at most :data:`BOTTLENECK` cells a side, so the
   bottleneck's 3x3 convolutions see the whole scene (the arm spans most of the image, the
   target may lie anywhere);
-- the decoder climbs back with skip connections to maps of half a 64-pixel image's
-  resolution or finer (32 cells for 64 and 128 pixels, 48 for 96, 40 for 160), so a peak is
-  placed to a fraction of a pixel, not to a stride-4 cell;
+- the decoder climbs back with skip connections to maps at half the input's resolution,
+  so a peak is placed to a fraction of a pixel, not to a stride-4 cell;
 - a map is decoded at its argmax, refined by a soft-argmax over the cells around it only,
   so two competing peaks give one of them, never their mean;
 - the confidence is the probability mass the map puts around that peak;
@@ -32,8 +31,6 @@ from torch import nn
 
 BOTTLENECK = 10
 """The encoder halves the image until its side is at most this many cells."""
-MIN_MAP = 32
-"""Least side of the keypoint maps: a cell is then at most two pixels of a 64-pixel image."""
 WINDOW = 2
 """Cells on each side of the argmax that the local soft-argmax weighs (a 5x5 window)."""
 SIGMA = 1.0
@@ -89,14 +86,12 @@ class HeatmapNet(nn.Module):
         self.down = nn.ModuleList(
             _block(c_in, c_out, stride=2) for c_in, c_out in zip((6, *widths[:-1]), widths, strict=True)
         )
-        # The decoder climbs back to the coarsest stage of at least MIN_MAP cells a side.
-        top = max(i for i in range(levels) if image_size // 2 ** (i + 1) >= MIN_MAP)
+        # The decoder climbs back to the first stage: maps at half the input's resolution.
         self.up = nn.ModuleList(
-            _block(widths[i + 1] + widths[i], widths[i]) for i in range(levels - 2, top - 1, -1)
+            _block(widths[i + 1] + widths[i], widths[i]) for i in range(levels - 2, -1, -1)
         )
-        self.top = top
-        self.head = nn.Conv2d(widths[top], self.keypoints, 1)
-        self.map_size = image_size // 2 ** (top + 1)
+        self.head = nn.Conv2d(widths[0], self.keypoints, 1)
+        self.map_size = image_size // 2
         self.to(memory_format=torch.channels_last)
 
     def forward(self, images: torch.Tensor, colors: torch.Tensor) -> torch.Tensor:
@@ -109,7 +104,7 @@ class HeatmapNet(nn.Module):
         for block in self.down:
             x = block(x)
             skips.append(x)
-        for block, skip in zip(self.up, reversed(skips[self.top : -1]), strict=True):
+        for block, skip in zip(self.up, reversed(skips[:-1]), strict=True):
             x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
             x = block(torch.cat([x, skip], dim=1))
         return self.head(x)

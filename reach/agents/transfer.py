@@ -36,9 +36,7 @@ class TransferConfig:
     fitted on rendered frames, and a pixel student distilled from the teacher by DAgger."""
 
     network: Literal["keypoints", "heatmaps"] = "keypoints"
-    """keypoints: soft-argmax keypoints with state and action heads (student, modular,
-    modular-readings); heatmaps: the encoder-decoder told the target's colour, a confidence
-    per keypoint (modular-readings, modular; no DAgger)."""
+    """keypoints (with a student), or heatmaps (told the target colour; no student, no DAgger)."""
     actions: Literal["discrete", "continuous"] = "discrete"
     """Teacher's and student's actions: Zhang et al.'s joint steps, or changes in [-1, 1]."""
     teacher: str = "oracle"

@@ -34,15 +34,15 @@ def test_decode_at_the_border_weighs_only_cells_inside() -> None:
     assert confidence[0, 0] == pytest.approx(1.0, abs=1e-4)
 
 
-@pytest.mark.parametrize(("size", "levels", "cells"), [(64, 3, 32), (96, 4, 48), (128, 4, 32), (160, 4, 40)])
-def test_the_encoder_reaches_a_small_bottleneck_and_maps_are_half_a_64_pixel_image_or_finer(
+@pytest.mark.parametrize(("size", "levels", "cells"), [(64, 3, 32), (96, 4, 48), (128, 4, 64), (160, 4, 80)])
+def test_the_encoder_reaches_a_small_bottleneck_and_the_maps_are_at_half_resolution(
     size: int, levels: int, cells: int
 ) -> None:
     assert levels_for(size) == levels
     net = HeatmapNet(size, 3)
     logits = net(torch.zeros(2, size, size, 3, dtype=torch.uint8), torch.zeros(2, 3))
     assert logits.shape == (2, 5, cells, cells) and net.map_size == cells
-    assert size / cells * 64 / size <= 2.0  # a map cell is at most 2 px of a 64-px image
+    assert cells == size // 2
 
 
 def test_bad_image_sizes_are_refused_naming_the_size() -> None:

@@ -1,0 +1,128 @@
+# unseen room unseen-04.yaml as generated before the solvability rule (commit b227ea8): the room earlier unseen figures in BENCHMARKS.md were scored in
+name: unseen-04
+colors:
+  link1:
+  - 0.9315434056058288
+  - 0.32727183659740067
+  - 0.5447606082145107
+  link2:
+  - 0.22144617516597986
+  - 0.7708200128410729
+  - 0.8433706210835724
+  link3:
+  - 0.20226339652403186
+  - 0.8440013814397616
+  - 0.8091628330094054
+  joints:
+  - 1.0
+  - 0.9397926139382035
+  - 0.9290139438557392
+  base:
+  - 1.0
+  - 1.0
+  - 0.9870186273443368
+  target:
+  - 0.9705430407811676
+  - 0.2689234443260307
+  - 0.5325293879140639
+table_texture:
+  kinds:
+  - photo-held-out
+  color1:
+  - 0.24481933580733717
+  - 0.26933972250262445
+  - 0.321109910786403
+  color2:
+  - 1.0
+  - 1.0
+  - 0.9207352449081025
+  scale: 0.22681396825016978
+background_texture:
+  kinds:
+  - tiles
+  color1:
+  - 0.1547464984975148
+  - 0.7601124365299666
+  - 0.8513600922643761
+  color2:
+  - 0.8923992274057805
+  - 0.2768785493062732
+  - 0.5710658271506377
+  scale: 0.18394554737535584
+arm_material:
+  specular: 0.4719722090679692
+  shininess: 0.1276671227846282
+  reflectance: 0.0
+table_material:
+  specular: 0.36404801571151363
+  shininess: 0.46565345548308806
+  reflectance: 0.0
+background_material:
+  specular: 0.0
+  shininess: 0.0
+  reflectance: 0.0
+lighting:
+  count:
+  - 2
+  - 2
+  pos_offset:
+  - -0.160305411484305
+  - 0.06954500847393463
+  - -0.44311693573873145
+  dir_offset:
+  - -0.07701570652835388
+  - -0.08797667429571826
+  - -0.19828572230234393
+  diffuse:
+  - 0.5424337385004211
+  - 0.5952593757198468
+  - 0.6480850129392723
+  ambient:
+  - 0.044925431321375366
+  - 0.044925431321375366
+  - 0.044925431321375366
+  specular:
+  - 0.1
+  - 0.1
+  - 0.1
+  headlight_ambient: 0.18612898561196992
+  headlight_diffuse: 0.3268930013067179
+  shadows: false
+  shadow_chance: 1.0
+  shadow_size: 512
+camera:
+  pos_offset:
+  - 0.029166463047396493
+  - 0.0292633821971327
+  - 0.0795280379023917
+  rot_offset:
+  - 1.3009705258703645
+  - 1.6414245255055206
+  - 1.0893210551101085
+  fovy: 51.70750378664811
+  keep_in_view: false
+distractors:
+  count:
+  - 0
+  - 0
+  shapes:
+  - cylinder
+  - capsule
+  size: 0.045462016331930755
+  color:
+  - 0.25050515296929476
+  - 0.3456703971265711
+  - 0.35809652907497996
+  clearance: 0.15
+effects:
+  brightness: -0.057239523330258085
+  contrast: 1.0993006803423366
+  gamma: 1.0828248870410837
+  hue_shift: 0.0
+  saturation: 0.7946674219103023
+  vignetting: 0.3391432004827675
+  blur: 0.34632908052852457
+  gaussian_noise: 2.9756937007944106
+  shot_noise: 0.26582355123544316
+  jpeg_quality: 50.60655540394428
+solvable: false

@@ -1,0 +1,128 @@
+# unseen room unseen-12.yaml as generated before the solvability rule (commit b227ea8): the room earlier unseen figures in BENCHMARKS.md were scored in
+name: unseen-12
+colors:
+  link1:
+  - 0.22177218036589658
+  - 0.8506782182177238
+  - 0.8933152819599981
+  link2:
+  - 0.9603118142099174
+  - 0.2834670445358104
+  - 0.5850036494330962
+  link3:
+  - 0.1915563794707542
+  - 0.7710969555022176
+  - 0.7996819999118353
+  joints:
+  - 1.0
+  - 1.0
+  - 0.9870097429686802
+  base:
+  - 0.2283684897876951
+  - 0.7474126494718119
+  - 0.8907132754686088
+  target:
+  - 0.34605493886934424
+  - 0.2854487892738683
+  - 0.3506129855676836
+table_texture:
+  kinds:
+  - plaid
+  color1:
+  - 0.09917840758603821
+  - 0.12968736457037228
+  - 0.1530567955042146
+  color2:
+  - 0.13851343251694828
+  - 0.10735960205016461
+  - 0.09637120026114837
+  scale: 0.2779017221566519
+background_texture:
+  kinds:
+  - photo-held-out
+  color1:
+  - 0.26711686284007413
+  - 0.2802871136654826
+  - 0.40700924152742823
+  color2:
+  - 0.1314715485140573
+  - 0.15882147023320375
+  - 0.15325387104503352
+  scale: 0.2762035852134086
+arm_material:
+  specular: 0.3824088783496349
+  shininess: 0.6476862344907023
+  reflectance: 0.0
+table_material:
+  specular: 0.4912108710559694
+  shininess: 0.2599941491843311
+  reflectance: 0.0
+background_material:
+  specular: 0.0
+  shininess: 0.0
+  reflectance: 0.0
+lighting:
+  count:
+  - 2
+  - 2
+  pos_offset:
+  - 0.5346195620385913
+  - -0.3303507492261402
+  - -0.5607625579309087
+  dir_offset:
+  - -0.11146946098534738
+  - 0.24697887497752247
+  - 0.1916416133623543
+  diffuse:
+  - 0.7470328198487999
+  - 0.787377276371239
+  - 0.8277217328936781
+  ambient:
+  - 0.02184127531598171
+  - 0.02184127531598171
+  - 0.02184127531598171
+  specular:
+  - 0.1
+  - 0.1
+  - 0.1
+  headlight_ambient: 0.11478490968729303
+  headlight_diffuse: 0.2575895386359417
+  shadows: false
+  shadow_chance: 1.0
+  shadow_size: 512
+camera:
+  pos_offset:
+  - 0.00992888849760469
+  - 0.008241350611647687
+  - -0.04811469243343237
+  rot_offset:
+  - -2.8230419651585095
+  - 2.655484042091543
+  - 1.5409000432049966
+  fovy: 50.86244948067006
+  keep_in_view: false
+distractors:
+  count:
+  - 2
+  - 2
+  shapes:
+  - sphere
+  - capsule
+  size: 0.08853797206333805
+  color:
+  - 0.05783286844410695
+  - 0.09777752582694932
+  - 0.12440726282355598
+  clearance: 0.15
+effects:
+  brightness: 0.024974858271652994
+  contrast: 0.9867311145581971
+  gamma: 1.0938598762872966
+  hue_shift: 0.0
+  saturation: 0.7178587473152024
+  vignetting: 0.10563454883769292
+  blur: 0.7834991110414541
+  gaussian_noise: 4.731047315230208
+  shot_noise: 0.22545217347228738
+  jpeg_quality: 67.31198320818493
+solvable: false

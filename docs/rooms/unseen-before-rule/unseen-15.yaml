@@ -1,0 +1,128 @@
+# unseen room unseen-15.yaml as generated before the solvability rule (commit b227ea8): the room earlier unseen figures in BENCHMARKS.md were scored in
+name: unseen-15
+colors:
+  link1:
+  - 0.9630922634876846
+  - 0.9176376210800978
+  - 0.6516813452808018
+  link2:
+  - 0.9290151302380643
+  - 0.9174860700307585
+  - 0.6560938315608194
+  link3:
+  - 0.9982501823605379
+  - 0.9383973435627885
+  - 0.6029883284539698
+  joints:
+  - 1.0
+  - 0.687849896007371
+  - 0.35967142243665956
+  base:
+  - 1.0
+  - 0.7273630234207242
+  - 0.45207125729975883
+  target:
+  - 1.0
+  - 0.92592482590392
+  - 0.5691648306552605
+table_texture:
+  kinds:
+  - plaid
+  color1:
+  - 0.4769362017751356
+  - 0.2531903490403893
+  - 0.34052485970123714
+  color2:
+  - 0.9847154765476946
+  - 0.6405317441033307
+  - 0.3540200946353753
+  scale: 0.15475590029959804
+background_texture:
+  kinds:
+  - marble
+  color1:
+  - 0.8715452763813738
+  - 0.3359637391233221
+  - 0.35127442797627606
+  color2:
+  - 0.2209866314962633
+  - 0.20559081758136488
+  - 0.2583630713412987
+  scale: 0.13827133490877117
+arm_material:
+  specular: 0.655838929828494
+  shininess: 0.7371758175166655
+  reflectance: 0.0
+table_material:
+  specular: 0.20519043983730145
+  shininess: 0.49615027446436144
+  reflectance: 0.0
+background_material:
+  specular: 0.0
+  shininess: 0.0
+  reflectance: 0.0
+lighting:
+  count:
+  - 1
+  - 1
+  pos_offset:
+  - 0.5269487494840678
+  - -0.4297863464006632
+  - -0.45355808660402647
+  dir_offset:
+  - 0.1342942838023899
+  - -0.08489582784380395
+  - -0.08879750287365851
+  diffuse:
+  - 0.4960503914535975
+  - 0.46177458257542076
+  - 0.42749877369724404
+  ambient:
+  - 0.06805015919461907
+  - 0.06805015919461907
+  - 0.06805015919461907
+  specular:
+  - 0.1
+  - 0.1
+  - 0.1
+  headlight_ambient: 0.3221463747521101
+  headlight_diffuse: 0.4730822548887852
+  shadows: false
+  shadow_chance: 1.0
+  shadow_size: 512
+camera:
+  pos_offset:
+  - 0.02053218654379098
+  - -0.036256392411301415
+  - 0.08397749153949462
+  rot_offset:
+  - 0.1754898023799012
+  - 0.3982375337944004
+  - 5.949614477711357
+  fovy: 54.16789199444573
+  keep_in_view: false
+distractors:
+  count:
+  - 1
+  - 1
+  shapes:
+  - cylinder
+  - ellipsoid
+  size: 0.031225282600391653
+  color:
+  - 0.7994816017384271
+  - 0.3872519073588767
+  - 0.24080059971557924
+  clearance: 0.15
+effects:
+  brightness: 0.02075596208481277
+  contrast: 1.0180851599876632
+  gamma: 0.8717311388137201
+  hue_shift: 0.0
+  saturation: 0.7168578254975482
+  vignetting: 0.14175115918370731
+  blur: 0.2609582632011163
+  gaussian_noise: 0.9148018664411328
+  shot_noise: 0.2505625174340352
+  jpeg_quality: 0.0
+solvable: false
