@@ -162,13 +162,12 @@ def decode(logits: torch.Tensor, window: int = WINDOW) -> tuple[torch.Tensor, to
     return torch.stack([x, y], dim=-1), mass
 
 
-def heatmap_loss(
-    net: HeatmapNet, logits: torch.Tensor, pixels: torch.Tensor, sigma: float = SIGMA
-) -> torch.Tensor:
-    """Cross-entropy of keypoint logits ``(B, K, h, w)`` against a Gaussian of ``sigma``
-    cells around each label (pixel positions ``(B, K, 2)`` of the input image)."""
+def gaussian_cross_entropy(logits: torch.Tensor, centre: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Mean cross-entropy of maps' logits ``(B, K, h, w)`` against a normalised Gaussian of
+    ``sigma`` cells around each ``centre`` ``(B, K, 2)`` (x, y in cells, centres at integers):
+    a dense signal at every cell, where a soft-argmax's error reaches a map only through its
+    expectation."""
     b, k, h, w = logits.shape
-    centre = pixels / net.cell - 0.5
     xs = torch.arange(w, dtype=logits.dtype)
     ys = torch.arange(h, dtype=logits.dtype)
     gx = torch.exp(-0.5 * ((xs[None, None, :] - centre[..., 0:1]) / sigma) ** 2)
@@ -177,3 +176,11 @@ def heatmap_loss(
     target = target / target.sum(dim=(2, 3), keepdim=True).clamp_min(1e-12)
     logp = torch.log_softmax(logits.flatten(2), dim=-1).view(b, k, h, w)
     return -(target * logp).sum(dim=(2, 3)).mean()
+
+
+def heatmap_loss(
+    net: HeatmapNet, logits: torch.Tensor, pixels: torch.Tensor, sigma: float = SIGMA
+) -> torch.Tensor:
+    """Cross-entropy of keypoint logits against a Gaussian of ``sigma`` cells around each
+    label (pixel positions ``(B, K, 2)`` of the input image)."""
+    return gaussian_cross_entropy(logits, pixels / net.cell - 0.5, sigma)

@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from reach.agents.encoders import SpatialSoftmax, standardize
+from reach.agents.heatmaps import gaussian_cross_entropy
 
 POSITION_WEIGHT = 10.0
 """Weight of the fingertip and target coordinates (metres) against the joint sines and
@@ -173,19 +174,9 @@ def heatmap_loss(
     net: PerceptionNet, maps: torch.Tensor, pixels: torch.Tensor, sigma: float = 0.75
 ) -> torch.Tensor:
     """Cross-entropy of the named keypoints' maps (logits ``(B, K, h, w)``) against a
-    Gaussian of ``sigma`` cells around each label: a dense signal at every cell, where the
-    soft-argmax's squared error reaches the map only through its expectation."""
-    b, _, h, w = maps.shape
+    Gaussian of ``sigma`` cells around each label (:func:`gaussian_cross_entropy`)."""
     cell = net.image_size / net.map_size
-    centre = pixels / cell - 0.5  # (B, named, 2) in cell units, x then y
-    xs = torch.arange(w, dtype=maps.dtype)
-    ys = torch.arange(h, dtype=maps.dtype)
-    gx = torch.exp(-0.5 * ((xs[None, None, :] - centre[..., 0:1]) / sigma) ** 2)
-    gy = torch.exp(-0.5 * ((ys[None, None, :] - centre[..., 1:2]) / sigma) ** 2)
-    target = gy[..., :, None] * gx[..., None, :]
-    target = target / target.sum(dim=(2, 3), keepdim=True).clamp_min(1e-12)
-    logp = torch.log_softmax(maps[:, : net.named].flatten(2), dim=-1).view(b, net.named, h, w)
-    return -(target * logp).sum(dim=(2, 3)).mean()
+    return gaussian_cross_entropy(maps[:, : net.named], pixels / cell - 0.5, sigma)
 
 
 def state_loss(predicted: torch.Tensor, labels: torch.Tensor, n_joints: int) -> torch.Tensor:
