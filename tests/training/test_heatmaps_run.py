@@ -85,14 +85,30 @@ def test_a_perception_checkpoint_of_another_set_up_is_refused_in_one_line(
     # another image size whose weights have the very same shapes (80 px: three stages too)
     other = tmp_path / "other"
     assert main(["train", "--out", str(other), *TINY, "--image-size", "80"]) == 0
-    argv = ["eval", str(other), "--checkpoint", checkpoint, "--out", str(tmp_path / "e.json"), "--no-progress"]
+    argv = [
+        "eval",
+        str(other),
+        "--checkpoint",
+        checkpoint,
+        "--out",
+        str(tmp_path / "e.json"),
+        "--no-progress",
+    ]
     refused(argv, "image_size 64, run 80")
     # another target conditioning: weights saved without it
     state = torch.load(checkpoint, weights_only=True)
     state["agent_state"]["perception"]["conditioning"] = "none"
     bad = tmp_path / "bad.pt"
     torch.save(state, bad)
-    argv = ["eval", str(heatmaps_run), "--checkpoint", str(bad), "--out", str(tmp_path / "f.json"), "--no-progress"]
+    argv = [
+        "eval",
+        str(heatmaps_run),
+        "--checkpoint",
+        str(bad),
+        "--out",
+        str(tmp_path / "f.json"),
+        "--no-progress",
+    ]
     refused(argv, "conditioning 'none', not 'target_color'")
     refused(["eval", str(heatmaps_run), "--policy", "student", "--out", str(tmp_path / "g.json")], "offers")
     refused(["train", "--out", str(tmp_path / "h"), *TINY[:-1], "1"], "set --transfer.dagger-rounds 0")

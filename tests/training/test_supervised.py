@@ -127,3 +127,15 @@ def test_perception_refuses_images_too_small_and_bad_shapes() -> None:
         PerceptionConfig(channels=(8, 0)).validate()
     with pytest.raises(ValueError, match="keypoints: at least 5"):
         PerceptionConfig(keypoints=3).validate()
+
+
+def test_labelled_frames_carry_each_rooms_target_colour() -> None:
+    from reach.training.supervised import collect_frames
+
+    env = {"action_mode": "discrete", "domain": "randomized-broad", "image_size": 64}
+    frames = collect_frames("reach-3dof", env, [11, 12, 13], 3, 0.2, 0, 1)
+    assert frames.colors.shape == (len(frames), 3)
+    for e in range(3):
+        mine = frames.colors[frames.episode == e]
+        assert np.all(mine == mine[0])  # one room, one colour, per episode
+    assert len({tuple(c) for c in frames.colors}) == 3

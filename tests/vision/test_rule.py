@@ -154,3 +154,25 @@ def test_every_unseen_and_validation_room_meets_the_rule_and_keeps_its_own_textu
             assert set(room.table_texture.kinds) | set(room.background_texture.kinds) <= set(kinds), name
     assert len(VALIDATION) >= 10
     assert not set(HELD_OUT_KINDS) & set(VALIDATION_KINDS)
+
+
+def test_the_target_colour_reaches_info_in_training_rooms_and_evaluation_rooms() -> None:
+    from reach.vision.presets import REALISTIC
+
+    env = make_env("reach-3dof", domain="randomized-broad")
+    _, info = env.reset(seed=3)
+    np.testing.assert_allclose(
+        info["target_color"], env.unwrapped._renderer.sampled.colors["target"], atol=1e-6
+    )
+    _, _, _, _, after = env.step(0)
+    np.testing.assert_allclose(after["target_color"], info["target_color"])  # one room per episode
+    assert (info["step"], after["step"]) == (0, 1)
+    env.close()
+    env = make_env("reach-3dof", domain="realistic")
+    _, info = env.reset(seed=3)
+    np.testing.assert_allclose(info["target_color"], REALISTIC.colors.target.low, atol=1e-6)
+    env.close()
+    env = make_env("reach-3dof", domain="readings:realistic")
+    _, info = env.reset(seed=3)
+    np.testing.assert_allclose(info["target_color"], REALISTIC.colors.target.low, atol=1e-6)
+    env.close()
