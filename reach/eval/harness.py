@@ -30,7 +30,7 @@ from reach.progress import abandon, progress_bar
 from reach.training.checkpoint import CheckpointError, load_checkpoint
 from reach.training.config import env_kwargs_from
 from reach.training.rundir import RunDir, migrate
-from reach.vision.unseen import UNSEEN, UNSEEN_GROUP
+from reach.vision.domains import ROOM_GROUPS
 
 CHUNK = 10
 """Episodes per work unit."""
@@ -145,6 +145,11 @@ def perception_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
     return {"perception": out}
 
 
+def group_of(domain: str) -> str | None:
+    """The fixed-room group (``unseen``, ``validation``) a domain belongs to, if any."""
+    return next((name for name, members in ROOM_GROUPS.items() if domain in members), None)
+
+
 def check_out(out: Path) -> None:
     """Refuse an ``--out`` that cannot be written before any episode runs: not a .json path,
     a folder, or under a folder that is not writable."""
@@ -239,20 +244,22 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         "paired": {
             f"{a} - {b}": paired_records(per_domain[a], per_domain[b], cfg.seed)
             for a, b in combinations(domains, 2)
-            if not (a in UNSEEN and b in UNSEEN)  # rooms of one group are compared to the rest only
+            if group_of(a) is None or group_of(a) != group_of(b)  # a group's rooms: compared to the rest only
         },
     }
-    rooms = [d for d in domains if d in UNSEEN]
-    if rooms:
-        rates = [out["domains"][d]["success_rate"] for d in rooms]
-        lo, hi = mean_interval(np.array(rates))
-        out["groups"] = {
-            UNSEEN_GROUP: {
+    groups = {}
+    for name, members in ROOM_GROUPS.items():
+        rooms = [d for d in domains if d in members]
+        if rooms:
+            rates = [out["domains"][d]["success_rate"] for d in rooms]
+            lo, hi = mean_interval(np.array(rates))
+            groups[name] = {
                 "rooms": len(rooms),
                 "success_mean": float(np.mean(rates)),
                 "ci95": [max(0.0, lo), min(1.0, hi)],
             }
-        }
+    if groups:
+        out["groups"] = groups
     atomic_write_json(cfg.out, out)
     partial.path.unlink(missing_ok=True)
     width = max(24, *map(len, domains))

@@ -27,7 +27,7 @@ from reach.eval.stats import mean_interval
 from reach.io import atomic_write_bytes, atomic_write_text
 from reach.pretrained import resolve, shipped_name
 from reach.training.rundir import RunDir
-from reach.vision.unseen import UNSEEN
+from reach.vision.domains import ROOM_GROUPS
 
 WORST = 3
 
@@ -376,8 +376,10 @@ def _png(fig: Any) -> bytes:
 
 def _columns(data: dict[str, Any]) -> dict[str, tuple[float, list[float]]]:
     """An eval's columns: each domain's success and interval, with a group of rooms (the
-    unseen test rooms) as one column, its mean over rooms and the interval across rooms."""
-    grouped = {d for d in data["domains"] if d in UNSEEN} if "groups" in data else set()
+    unseen test rooms, the validation rooms) as one column, its mean over rooms and the
+    interval across rooms."""
+    members = [ROOM_GROUPS[name] for name in data.get("groups", {}) if name in ROOM_GROUPS]
+    grouped = {d for d in data["domains"] if any(d in m for m in members)}
     out = {d: (e["success_rate"], e["ci95"]) for d, e in data["domains"].items() if d not in grouped}
     for name, group in data.get("groups", {}).items():
         out[f"{name} ({group['rooms']} rooms)"] = (group["success_mean"], group["ci95"])
