@@ -43,10 +43,10 @@ class CameraRegistration:
 
     def reset(self) -> None:
         """Forget the episode's frames."""
-        self.source: list[np.ndarray] = []
-        self.target: list[np.ndarray] = []
-        self.weights: list[np.ndarray] = []
-        self.targets: list[np.ndarray] = []
+        self.arm_image: list[np.ndarray] = []  # the arm's keypoints, image plane
+        self.arm_table: list[np.ndarray] = []  # its joints by forward kinematics, table plane
+        self.arm_weights: list[np.ndarray] = []
+        self.targets: list[np.ndarray] = []  # the target keypoint, image plane at table depth
         self.target_weights: list[float] = []
 
     def add(self, pixels: np.ndarray, confidence: np.ndarray, arm_xy: np.ndarray) -> np.ndarray:
@@ -55,13 +55,13 @@ class CameraRegistration:
         readings; returns the target's table position from every frame so far."""
         p = image_plane(pixels, self.image_size)
         n1 = len(arm_xy)
-        self.source.append(p[:n1])
-        self.target.append(np.asarray(arm_xy, dtype=np.float64))
-        self.weights.append(np.asarray(confidence[:n1], dtype=np.float64))
+        self.arm_image.append(p[:n1])
+        self.arm_table.append(np.asarray(arm_xy, dtype=np.float64))
+        self.arm_weights.append(np.asarray(confidence[:n1], dtype=np.float64))
         self.targets.append(p[n1] * self.depth_ratio)
         self.target_weights.append(float(confidence[n1]))
         scale, rotation, shift = robust_similarity(
-            np.concatenate(self.source), np.concatenate(self.target), np.concatenate(self.weights)
+            np.concatenate(self.arm_image), np.concatenate(self.arm_table), np.concatenate(self.arm_weights)
         )
         table = scale * np.asarray(self.targets) @ rotation.T + shift
         return weighted_median(table, np.asarray(self.target_weights))

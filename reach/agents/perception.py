@@ -299,20 +299,6 @@ def weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return out
 
 
-def target_from_readings(
-    pixels: np.ndarray, image_size: int, arm_xy: np.ndarray, target_depth_ratio: float = 1.0
-) -> np.ndarray:
-    """The target's table position from one frame's keypoints ``(n + 2, 2)`` and the arm's
-    joint and fingertip positions ``(n + 1, 2)`` from its own readings: the similarity that
-    maps the arm's keypoints onto those positions carries the target keypoint onto the
-    table, camera pose and zoom included."""
-    p = image_plane(pixels, image_size)
-    n1 = len(arm_xy)
-    p[n1] *= target_depth_ratio
-    scale, rotation, shift = similarity(p[:n1], np.asarray(arm_xy, dtype=np.float64))
-    return scale * rotation @ p[n1] + shift
-
-
 @functools.cache
 def target_depth_ratio(task: str) -> float:
     """The target disc's depth below the nominal camera over the arm links' depth, from the

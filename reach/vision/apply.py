@@ -30,7 +30,7 @@ _SHAPES = {
 }
 _UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])
 _DISTRACTOR_TOP = 0.05  # below the top of the arm's links (z 0.06 + radius 0.05)
-_SHOWN, _HIDDEN = 0, 5  # geom groups: MuJoCo draws groups 0-2 by default
+SHOWN_GROUP, HIDDEN_GROUP = 0, 5  # geom groups: MuJoCo draws groups 0-2 by default
 _RGB = int(mujoco.mjtTextureRole.mjTEXROLE_RGB)
 
 
@@ -135,9 +135,9 @@ def apply(handles: ModelHandles, a: Sampled, patterned: frozenset[str] = frozens
     m.cam_fovy[cam] = a.camera_fovy
     for i, geom in enumerate(handles.distractors):
         if i >= len(a.distractors):
-            m.geom_group[geom] = _HIDDEN
+            m.geom_group[geom] = HIDDEN_GROUP
             continue
-        m.geom_group[geom] = _SHOWN
+        m.geom_group[geom] = SHOWN_GROUP
         shape, size, xy, color = a.distractors[i]
         half_h = _DISTRACTOR_TOP / 2
         m.geom_type[geom] = _SHAPES[shape]

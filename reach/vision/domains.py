@@ -101,16 +101,16 @@ class DomainRenderer:
         """Rooms of the last reset that broke the solvability rule before the one shown."""
         slots = ("table_texture", "background_texture")
         self.patterned = frozenset(key for key in slots if set(getattr(spec, key).kinds) - {"solid"})
+        self.probe = ContrastProbe(physics, self.mujoco, self.handles, self.patterned)
 
     def reset(self, rng: np.random.Generator) -> None:
         """Sample this episode's appearance and write it into the model; a ``solvable`` spec
         draws again (from the same stream) until the room meets the rule."""
-        probe = ContrastProbe(self.physics, self.mujoco, self.handles, self.patterned)
         if self.spec.solvable:
-            sampled, self.redraws = draw_solvable(lambda: self._draw(rng), probe, self.spec.name)
+            sampled, self.redraws = draw_solvable(lambda: self._draw(rng), self.probe, self.spec.name)
         else:
             sampled = self._draw(rng)
-        probe.write(sampled)
+        self.probe.write(sampled)
         self.sampled = sampled
         effects = CameraEffects(sampled.effects, np.random.default_rng(sampled.noise_seed))
         self.effects = effects if effects.active else None

@@ -74,7 +74,7 @@ class RoomGenerator:
 
     def room(self, index: int) -> AppearanceSpec:
         """Room ``index`` (0-based): the first draw of its stream that meets the rule."""
-        return _room(self, index)
+        return _draw_solvable_room(self, index)[0]
 
     def draws(self, index: int) -> int:
         """How many of room ``index``'s draws broke the rule before the one kept."""
@@ -275,7 +275,3 @@ def _draw_solvable_room(generator: RoomGenerator, index: int) -> tuple[Appearanc
         if not rule_breaks(spec):
             return spec, tries
     raise RuleError(f"{generator.prefix}-{index:02d}: no draw of {RULE_TRIES} meets the solvability rule")
-
-
-def _room(generator: RoomGenerator, index: int) -> AppearanceSpec:
-    return _draw_solvable_room(generator, index)[0]

@@ -38,7 +38,7 @@ from reach.sim.model import ARM_PREFIX, CAMERA
 from reach.sim.physics import ArmPhysics
 from reach.sim.render import MujocoRenderer
 from reach.vision.appearance import Sampled
-from reach.vision.apply import ModelHandles, apply
+from reach.vision.apply import HIDDEN_GROUP, ModelHandles, apply
 from reach.vision.effects import CameraEffects
 from reach.vision.synthetic import PinholeCamera
 
@@ -85,15 +85,17 @@ def delta_e(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def colour_breaks(sampled: Sampled) -> list[str]:
     """How a drawn room breaks points 1 and 2 of the rule (empty when it does not)."""
-    target = sampled.colors["target"]
-    broken = []
-    for part in ARM_PARTS:
-        d = float(delta_e(sampled.colors[part], target))
-        if d < MIN_TARGET_DELTA_E:
-            broken.append(f"{part} within delta E {d:.1f} of the target")
-    near = [float(delta_e(color, target)) for _, _, _, color in sampled.distractors]
-    if near and min(near) < MIN_TARGET_DELTA_E:
-        broken.append(f"a distractor within delta E {min(near):.1f} of the target")
+    others = [sampled.colors[part] for part in ARM_PARTS] + [c for _, _, _, c in sampled.distractors]
+    colors = lab(np.array([sampled.colors["target"], *others]))  # one conversion per room
+    distance = np.linalg.norm(colors[1:] - colors[0], axis=1)
+    broken = [
+        f"{part} within delta E {d:.1f} of the target"
+        for part, d in zip(ARM_PARTS, distance, strict=False)
+        if d < MIN_TARGET_DELTA_E
+    ]
+    near = distance[len(ARM_PARTS) :]
+    if near.size and near.min() < MIN_TARGET_DELTA_E:
+        broken.append(f"a distractor within delta E {near.min():.1f} of the target")
     light = sampled.light_ambient + sum(sampled.headlight)
     if sampled.lights_on > 0:
         light = light + sampled.light_diffuse
@@ -156,9 +158,6 @@ def disc_mask(size: int, centre: np.ndarray, radius: float) -> np.ndarray:
     return (xx - centre[0]) ** 2 + (yy - centre[1]) ** 2 <= max(radius - 0.5, 0.5) ** 2
 
 
-_HIDDEN = 5  # a geom group MuJoCo does not draw
-
-
 class ContrastProbe:
     """Point 3 of the rule for drawn rooms of one scene: writes a room into the model,
     renders the current state with the room's deterministic camera effects, with and
@@ -183,7 +182,7 @@ class ContrastProbe:
     def _frame(self, effects: CameraEffects, hidden: list[int]) -> np.ndarray:
         groups = self.physics.model.geom_group
         kept = groups[hidden].copy()
-        groups[hidden] = _HIDDEN
+        groups[hidden] = HIDDEN_GROUP
         try:
             image = self.renderer.render()
         finally:

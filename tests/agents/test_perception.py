@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from reach.agents.modular import CameraRegistration
 from reach.agents.perception import (
     PerceptionConfig,
     PerceptionNet,
@@ -15,7 +16,6 @@ from reach.agents.perception import (
     similarity,
     state_errors,
     target_depth_ratio,
-    target_from_readings,
 )
 from reach.sim import get_task
 from reach.training.supervised import collect_frames, episode_seeds_for
@@ -67,7 +67,7 @@ def test_lifting_is_unchanged_by_camera_zoom_and_shift() -> None:
     np.testing.assert_allclose(a[:, 6:8], b[:, 6:8], atol=1e-5)  # fingertip
 
 
-def test_the_target_from_readings_undoes_any_camera_similarity() -> None:
+def test_the_target_from_one_frames_readings_undoes_any_camera_similarity() -> None:
     rng = np.random.default_rng(0)
     arm = rng.normal(size=(4, 2))
     target = rng.normal(size=2)
@@ -75,7 +75,8 @@ def test_the_target_from_readings_undoes_any_camera_similarity() -> None:
     turn = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     plane = np.vstack([arm, target]) @ turn.T * scale + shift - 32.0
     pixels = np.stack([plane[:, 0] + 32.0, 32.0 - plane[:, 1]], axis=1)
-    np.testing.assert_allclose(target_from_readings(pixels, 64, arm), target, atol=1e-9)
+    found = CameraRegistration(64, 1.0).add(pixels, np.ones(len(pixels)), arm)
+    np.testing.assert_allclose(found, target, atol=1e-9)
     s, r, t = similarity(arm, arm * 2.0 + 1.0)
     assert np.isclose(s, 2.0) and np.allclose(r, np.eye(2)) and np.allclose(t, 1.0)
 
