@@ -288,7 +288,8 @@ def _pct(mean: float, ci: list[float] | None, signed: bool = False) -> str:
 
 def findings(evals: list[tuple[Path, dict]]) -> list[str]:
     """The summary: per trained policy (its seeds pooled), the in-domain success, the paired
-    change to each other evaluation domain, and what readings of the joints recover."""
+    change to each other evaluation domain (a fixed-room group's rooms as one mean over
+    them), and what readings of the joints recover."""
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for _, data in evals:
         config = _eval_config(data)
@@ -307,33 +308,65 @@ def findings(evals: list[tuple[Path, dict]]) -> list[str]:
         ]
     for (agent, task, trained), datas in groups.items():
         who = f"{agent} trained on `{trained}` ({task}, {len(datas)} seed{'s' if len(datas) > 1 else ''})"
-        own = [d["domains"][trained]["success_rate"] for d in datas if trained in d["domains"]]
-        if own:
-            if len(own) > 1:
-                agg = across_seeds(own)
-                lines.append(f"- {who}: in-domain success {_pct(agg['mean'], agg['ci95'])} across seeds.")
-            else:
-                entry = next(d for d in datas if trained in d["domains"])["domains"][trained]
-                lines.append(f"- {who}: in-domain success {_pct(entry['success_rate'], entry['ci95'])}.")
+        lines += _own_line(who, trained, datas)
         domains = list(dict.fromkeys(dom for d in datas for dom in d["domains"]))
+        grouped = {dom for members in ROOM_GROUPS.values() for dom in members}
         for dom in domains:
-            if dom == trained:
-                continue
-            base = dom.split(":", 1)[1].split(":")[0] if dom.startswith("readings:") else None
-            against = base if base in domains else trained
-            diffs = [x for x in (_difference(d, dom, against) for d in datas) if x is not None]
-            if not diffs:
-                continue
-            if len(diffs) > 1:
-                values = np.array([x[0] for x in diffs])
-                mean, ci = float(values.mean()), list(mean_interval(values))
-                how = f"mean over {len(diffs)} seeds, interval across seeds"
-            else:
-                mean, ci, n = diffs[0]
-                how = f"paired over {n} episodes"
-            what = "readings recovery on" if against == base else "change to"
-            lines.append(f"  - {what} `{dom}` against `{against}`: {_pct(mean, ci, True)} ({how}).")
+            if dom != trained and dom not in grouped:
+                lines += _change_line(dom, trained, domains, datas)
+        lines += _group_lines(datas)
     return ["## Summary", "", *lines, ""] if lines else []
+
+
+def _own_line(who: str, trained: str, datas: list[dict[str, Any]]) -> list[str]:
+    """The in-domain success of one policy's seeds (nothing when none was scored there)."""
+    own = [d["domains"][trained]["success_rate"] for d in datas if trained in d["domains"]]
+    if not own:
+        return []
+    if len(own) > 1:
+        agg = across_seeds(own)
+        return [f"- {who}: in-domain success {_pct(agg['mean'], agg['ci95'])} across seeds."]
+    entry = next(d for d in datas if trained in d["domains"])["domains"][trained]
+    return [f"- {who}: in-domain success {_pct(entry['success_rate'], entry['ci95'])}."]
+
+
+def _change_line(dom: str, trained: str, domains: list[str], datas: list[dict[str, Any]]) -> list[str]:
+    """The paired change from the policy's own domain (or, for ``readings:X``, from ``X``) to
+    ``dom``, over episodes for one seed, across seeds for several."""
+    base = dom.split(":", 1)[1].split(":")[0] if dom.startswith("readings:") else None
+    against = base if base in domains else trained
+    diffs = [x for x in (_difference(d, dom, against) for d in datas) if x is not None]
+    if not diffs:
+        return []
+    if len(diffs) > 1:
+        values = np.array([x[0] for x in diffs])
+        mean, ci = float(values.mean()), list(mean_interval(values))
+        how = f"mean over {len(diffs)} seeds, interval across seeds"
+    else:
+        mean, ci, n = diffs[0]
+        how = f"paired over {n} episodes"
+    what = "readings recovery on" if against == base else "change to"
+    return [f"  - {what} `{dom}` against `{against}`: {_pct(mean, ci, True)} ({how})."]
+
+
+def _group_lines(datas: list[dict[str, Any]]) -> list[str]:
+    """Each fixed-room group's mean success over its rooms (the eval JSON's ``groups``):
+    with its interval across rooms for one seed, across seeds for several."""
+    lines = []
+    for name in ROOM_GROUPS:
+        entries = [d["groups"][name] for d in datas if name in d.get("groups", {})]
+        if not entries:
+            continue
+        rooms = entries[0]["rooms"]
+        if len(entries) > 1:
+            agg = across_seeds([e["success_mean"] for e in entries])
+            mean, ci, how = agg["mean"], agg["ci95"], "interval across seeds"
+        else:
+            mean, ci, how = entries[0]["success_mean"], entries[0]["ci95"], "interval across rooms"
+        lines.append(
+            f"  - success over the {rooms} `{name}` rooms (mean of rooms): {_pct(mean, ci)} ({how})."
+        )
+    return lines
 
 
 def paired_table(evals: list[tuple[Path, dict]]) -> list[str]:

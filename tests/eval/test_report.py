@@ -128,3 +128,52 @@ def test_run_config_is_read_once_and_afresh_when_rewritten(
     RunDir(run).write_config({**config, "seed": 54321})  # same size, replaced atomically
     assert report._run_config(run)["seed"] == 54321 and len(reads) == 3
     assert report._run_config(tmp_path / "absent") is None
+
+
+def test_summary_gives_a_room_group_as_one_mean_not_a_line_per_room(tmp_path: Path) -> None:
+    from reach.eval.report import findings
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(
+        json.dumps(
+            {
+                "agent": "dqn",
+                "task": "reach-3dof",
+                "domain": "sim",
+                "seed": 0,
+                "obs_mode": "pixels",
+                "image_size": 64,
+                "frame_stack": 1,
+                "steps": 100,
+            }
+        )
+    )
+
+    def entry(rate: float) -> dict:
+        return {"success_rate": rate, "ci95": [rate - 0.1, rate + 0.1]}
+
+    def pair(mean: float) -> dict:
+        return {"success_rate": {"mean": mean, "ci95": [mean - 0.1, mean + 0.1]}, "n": 10}
+
+    data = {
+        "run": str(run),
+        "episodes": 10,
+        "domains": {
+            "sim": entry(0.9),
+            "realistic": entry(0.5),
+            "unseen-00": entry(0.6),
+            "unseen-01": entry(0.8),
+        },
+        "paired": {"sim - realistic": pair(0.4), "sim - unseen-00": pair(0.3), "sim - unseen-01": pair(0.1)},
+        "groups": {"unseen": {"rooms": 2, "success_mean": 0.7, "ci95": [0.2, 1.0]}},
+    }
+    lines = "\n".join(findings([(tmp_path / "e.json", data)]))
+    assert "change to `realistic` against `sim`: -40.0%" in lines
+    assert "unseen-00" not in lines and "unseen-01" not in lines
+    assert (
+        "success over the 2 `unseen` rooms (mean of rooms): 70% [20%, 100%] (interval across rooms)." in lines
+    )
+    second = {**data, "groups": {"unseen": {"rooms": 2, "success_mean": 0.9, "ci95": [0.5, 1.0]}}}
+    pooled = "\n".join(findings([(tmp_path / "e.json", data), (tmp_path / "f.json", second)]))
+    assert "success over the 2 `unseen` rooms (mean of rooms): 80% [" in pooled and "across seeds" in pooled
