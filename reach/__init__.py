@@ -4,9 +4,9 @@ Importing ``reach`` selects a headless GL backend (before ``mujoco`` is imported
 registers the gymnasium environments under the ``reach/`` namespace. It also asks PyTorch's
 CPU allocator to back tensors of 2 MB and more with transparent huge pages
 (``THP_MEM_ALLOC_ENABLE=1``, unless set). PyTorch reads it when ``torch`` is first
-imported, so only if ``reach`` comes first (measured: set after ``import torch``, it had no
-effect). With it, a fresh 64 MB batch tensor costs 32 page faults instead of 16,384, and
-its uint8-to-float conversion took 13 ms instead of 72 ms (BENCHMARKS.md, issue 4).
+imported, so it takes effect only if ``reach`` comes first. A fresh batch tensor then costs
+a page fault per 2 MB instead of one per 4 kB, which makes the replay's uint8-to-float
+conversion of a batch several times faster (BENCHMARKS.md has the measurement).
 """
 
 import os as _os

@@ -1,4 +1,4 @@
-"""How much a learner in its own process could gain on this machine (BENCHMARKS.md, issue 4).
+"""How much a learner in its own process could gain on this machine (BENCHMARKS.md).
 
     python scripts/learner_overlap.py [--rounds 2] [--steps 5000] [--train-freq 4]
 

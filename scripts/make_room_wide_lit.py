@@ -1,5 +1,5 @@
 """Write docs/rooms/randomized-wide-lit.yaml: ``randomized-wide`` with its lighting drawn
-near ``realistic``'s measured lighting (BENCHMARKS.md, issue 5).
+near ``realistic``'s measured lighting (BENCHMARKS.md).
 
 Every lighting range becomes ``realistic``'s value +- 15% of the ``randomized-wide`` range's
 width, clipped to that range; 2-3 lights. Every other field is ``randomized-wide``'s. It

@@ -1,4 +1,4 @@
-"""What one DrQ-style DDPG update costs on stacked frames (BENCHMARKS.md, issue 4).
+"""What one DrQ-style DDPG update costs on stacked frames (BENCHMARKS.md).
 
     python scripts/stacked_update_cost.py [--image-size 84] [--frame-stack 3] [--batch 256]
         [--updates 15] [--rounds 2]

@@ -343,6 +343,7 @@ class DQN:
             "optimizer": self.optimizer.state_dict(),
             "step": self.step,
             "updates": self.updates,
+            "total_steps": self.total_steps,
             "last_target_step": self._last_target_step,
             "rng": self.rng.bit_generator.state,
             "torch_gen": self.torch_gen.get_state(),
@@ -355,6 +356,9 @@ class DQN:
         self.q_target.load_state_dict(state["q_target"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.step, self.updates = int(state["step"]), int(state["updates"])
+        # The exploration schedule stays the one the run started with when it is continued
+        # to a larger total (checkpoints written before this was saved use the new total).
+        self.total_steps = int(state.get("total_steps", self.total_steps))
         self._last_target_step = int(state["last_target_step"])
         self.rng.bit_generator.state = state["rng"]
         if "torch_gen" in state:

@@ -74,9 +74,9 @@ def standardize(x: torch.Tensor, floor: float = 0.02) -> torch.Tensor:
     """Each image's channels ``(B, C, H, W)`` less their mean over the pixels, over their
     standard deviation (at least ``floor``, so a flat channel is not blown up into noise)."""
     # Two passes (the mean, then the squared deviations), each summed over the pixels by one
-    # matrix product on the channels-last layout the images arrive in: about 2x faster than
-    # torch.std_mean over (2, 3) on 32 images of 128x128 (BENCHMARKS.md, issue 5), which had
-    # made --dqn.input-norm training markedly slower. Sums in float32: within 3e-5 of float64.
+    # matrix product on the channels-last layout the images arrive in: faster than
+    # torch.std_mean over (2, 3), which made --dqn.input-norm training markedly slower
+    # (BENCHMARKS.md has the measurement). Sums in float32, close to float64's.
     b, c, h, w = x.shape
     n = h * w
     f = x.permute(0, 2, 3, 1).reshape(b, n, c)

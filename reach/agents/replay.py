@@ -314,9 +314,9 @@ class ReplayBuffer:
             levels.append(current)
         frames = [self.obs[idx] for idx in reversed(levels)]
         if self.obs.ndim == 4 and self.obs.dtype == np.uint8:
-            # OpenCV's channel merge of the frames as (B * H, W, C) images: about 3x faster
-            # than np.concatenate(axis=-1), whose byte-wise strided copy took 75 ms for 256
-            # stacks of three 84x84 frames (BENCHMARKS.md, issue 4). The same bytes.
+            # OpenCV's channel merge of the frames as (B * H, W, C) images: faster than
+            # np.concatenate(axis=-1), whose copy is byte-wise and strided (BENCHMARKS.md has
+            # the measurement). The same bytes.
             b, h, w, c = frames[0].shape
             return cv2.merge([f.reshape(b * h, w, c) for f in frames]).reshape(b, h, w, c * k)
         return np.concatenate(frames, axis=-1)

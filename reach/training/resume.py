@@ -7,7 +7,9 @@ twice. Without ``--exact-resume`` the replay memory is not checkpointed (a 100k-
 buffer of 64x64 images is 1.2 GB): it refills for ``learning_starts`` steps and the envs
 start new episodes. With it, the replay memory, every env's episode state and the loop's
 counters are saved too (``checkpoints/exact_N.npz``, plain arrays loaded without pickle),
-and a resumed run is step for step the run that was not interrupted.
+and a resumed run is step for step the run that was not interrupted. A larger ``--steps``
+on resume continues the run to the new total (DQN's exploration keeps the schedule it
+started with); any other change of setting is refused by name.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from reach.agents.replay import ReplayBuffer
 from reach.recording import viewer_url
 from reach.sim.vector import get_env_states
 from reach.training.checkpoint import CheckpointError, check_compatible
-from reach.training.config import AGENT_KEYS, TrainConfig
+from reach.training.config import AGENT_KEYS, RL_AGENTS, TrainConfig
 from reach.training.rundir import RunDir
 
 T = TypeVar("T")
@@ -58,6 +60,7 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
     ``cfg``'s settings. Reads only: nothing is written."""
     run = RunDir(cfg.out)
     run.require_resumable()
+    run.read_config()  # a damaged config.json is named, as every reader of the run names it
     if run.latest.exists():
         source, state = run.newest_good()
         saved = state["config"]
@@ -78,9 +81,23 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
             f"{source} was started from recipe {saved['recipe']}: resume it with "
             f"reach train {saved['recipe']} --out {cfg.out} --resume (and the options it was given)"
         )
+    if longer_run(saved, current):
+        print(f"reach train: continuing {cfg.out} from its {saved['steps']:,} steps to {cfg.steps:,}")
+        current = {**current, "steps": saved["steps"]}
     check_compatible(saved, current, AGENT_KEYS, source)
     check_agent_hyperparameters(saved, current, source)
     return state
+
+
+def longer_run(saved: dict[str, Any], current: dict[str, Any]) -> bool:
+    """Whether ``current`` continues the RL run ``saved`` to a larger total of steps (as
+    SB3's ``learn(..., reset_num_timesteps=False)``): the one change of a run's settings that
+    a resume accepts; a transfer run's length is its updates and rounds, not steps."""
+    return (
+        current["agent"] in RL_AGENTS
+        and isinstance(saved.get("steps"), int)
+        and current["steps"] > saved["steps"]
+    )
 
 
 @contextlib.contextmanager

@@ -248,6 +248,34 @@ def test_time_limit_stops_with_a_checkpoint_and_resume_finishes(tmp_path: Path) 
     assert load_checkpoint(ck / "latest.pt")["step"] == 160
 
 
+def test_a_larger_steps_on_resume_continues_the_run_to_the_new_total(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    train(_cfg(tmp_path, steps=160))
+    ck = tmp_path / "run" / "checkpoints"
+    with pytest.raises(CheckpointError, match=re.escape("steps: checkpoint 160, now 80")):
+        train(_cfg(tmp_path, steps=80, resume=True))  # a run is never cut short
+    capsys.readouterr()
+    train(_cfg(tmp_path, steps=240, resume=True))
+    assert "continuing" in capsys.readouterr().out
+    records = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    evals = [r["step"] for r in records if "eval/success_rate" in r]
+    assert evals == [80, 160, 240]
+    state = load_checkpoint(ck / "latest.pt")
+    assert state["step"] == 240 and state["config"]["steps"] == 240
+    assert state["agent_state"]["total_steps"] == 160  # exploration keeps its first schedule
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["steps"] == 240
+    with pytest.raises(CheckpointError, match=re.escape("--dqn.gamma was")):
+        train(_cfg(tmp_path, steps=320, resume=True, dqn=dataclasses.replace(TINY_DQN, gamma=0.5)))
+
+
+def test_resume_names_a_damaged_config_json(tmp_path: Path) -> None:
+    train(_cfg(tmp_path, steps=80))
+    (tmp_path / "run" / "config.json").write_text("{not json")
+    with pytest.raises(ValueError, match=re.escape("config.json is not valid JSON")):
+        train(_cfg(tmp_path, steps=160, resume=True))
+
+
 def test_existing_run_is_not_overwritten(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     cfg = _cfg(tmp_path, steps=80)
     train(cfg)
