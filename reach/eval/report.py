@@ -110,6 +110,55 @@ def _eval_config(data: dict[str, Any]) -> dict[str, Any]:
     return _run_config(run_folder(data)) or {}
 
 
+SEED_FREE = (
+    "out",
+    "seed",
+    "resume",
+    "exact_resume",
+    "progress",
+    "quiet",
+    "connect",
+    "device",
+    "keep_checkpoints",
+    "checkpoint_every",
+    "recipe",
+    "schema_version",
+)
+"""Config fields two runs may differ in and still be seeds of one policy: the seed, and what
+only says where and how a run is written and shown."""
+
+
+def policy_key(config: dict[str, Any], agent: str) -> tuple[str, str, str, str]:
+    """What pools runs as seeds of one policy: ``(agent, task, training domain, settings)``,
+    the settings every config field but :data:`SEED_FREE` (a 10,000-step smoke run and a
+    shipped 560,000-step one are two policies, not two seeds)."""
+    settings = json.dumps(
+        {k: v for k, v in config.items() if k not in SEED_FREE}, sort_keys=True, default=str
+    )
+    return agent, str(config.get("task", "?")), str(config.get("domain", "?")), settings
+
+
+def policy_names(keys: list[tuple[str, str, str, str]]) -> dict[tuple[str, str, str, str], str]:
+    """Each key's agent as the report names it: with the run's steps where two keys of the
+    same agent, task and domain differ in settings."""
+    seen: dict[tuple[str, str, str], set[str]] = {}
+    for key in keys:
+        seen.setdefault(key[:3], set()).add(key[3])
+    names: dict[tuple[str, str, str, str], str] = {}
+    for key in keys:
+        steps = json.loads(key[3]).get("steps")
+        many = len(seen[key[:3]]) > 1 and steps is not None
+        name = f"{key[0]}, {steps:,} steps" if many else key[0]
+        twins = sum(1 for k, n in names.items() if n.split(" [")[0] == name and k[1:3] == key[1:3])
+        names[key] = f"{name} [{twins + 1}]" if twins else name  # other settings, same steps
+    return names
+
+
+def _shipped_label(agent: str, run: Path | str) -> str:
+    shipped = shipped_name(run)
+    return f"shipped {shipped} ({agent})" if shipped else agent
+
+
 def _metrics(run: Path) -> list[dict[str, Any]]:
     return RunDir(run).read_metrics()
 
@@ -145,15 +194,17 @@ def collect(inputs: tuple[Path, ...]) -> tuple[list[tuple[Path, dict]], list[tup
 
 
 def seed_groups(evals: list[tuple[Path, dict]]) -> dict[tuple[str, str, str], dict[str, dict[int, float]]]:
-    """Success rates by (agent, task, training domain), then evaluation domain, then seed."""
-    groups: dict[tuple[str, str, str], dict[str, dict[int, float]]] = {}
+    """Success rates by (agent, task, training domain), then evaluation domain, then seed;
+    runs are seeds of one policy only when :func:`policy_key` says so."""
+    pooled: dict[tuple[str, str, str, str], dict[str, dict[int, float]]] = {}
     for _, data in evals:
         config = _eval_config(data)
-        key = (_agent_label(config, data), str(config.get("task", "?")), str(config.get("domain", "?")))
+        key = policy_key(config, _shipped_label(_agent_label(config, data), data["run"]))
         seed = int(config.get("seed", -1))
         for domain, entry in data["domains"].items():
-            groups.setdefault(key, {}).setdefault(domain, {})[seed] = entry["success_rate"]
-    return groups
+            pooled.setdefault(key, {}).setdefault(domain, {})[seed] = entry["success_rate"]
+    names = policy_names(list(pooled))
+    return {(names[key], key[1], key[2]): by_domain for key, by_domain in pooled.items()}
 
 
 def across_seeds(rates: list[float]) -> dict[str, Any]:
@@ -290,14 +341,13 @@ def findings(evals: list[tuple[Path, dict]]) -> list[str]:
     """The summary: per trained policy (its seeds pooled), the in-domain success, the paired
     change to each other evaluation domain (a fixed-room group's rooms as one mean over
     them), and what readings of the joints recover."""
-    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    pooled: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
     for _, data in evals:
         config = _eval_config(data)
-        agent = _agent_label(config, data)
-        shipped = shipped_name(data["run"])
-        agent = f"shipped {shipped} ({agent})" if shipped else agent
-        key = (agent, str(config.get("task", "?")), str(config.get("domain", "?")))
-        groups.setdefault(key, []).append(data)
+        key = policy_key(config, _shipped_label(_agent_label(config, data), data["run"]))
+        pooled.setdefault(key, []).append(data)
+    names = policy_names(list(pooled))
+    groups = {(names[key], key[1], key[2]): datas for key, datas in pooled.items()}
     lines = []
     if any(agent.startswith("shipped ") for agent, _, _ in groups):
         lines += [
@@ -485,13 +535,15 @@ def figures(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]]) -> di
         out["success.png"] = _png(fig)
     if runs:
         fig, ax = plt.subplots(figsize=(7, 3.5))
-        curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        by_key: dict[tuple[str, str, str, str], list[tuple[np.ndarray, np.ndarray]]] = {}
         for run, config in runs:
             points = [(r["step"], r["eval/success_rate"]) for r in _metrics(run) if "eval/success_rate" in r]
             if points:
-                label = f"{config.get('agent')} on {config.get('domain')} ({config.get('task')})"
+                key = policy_key(config, _shipped_label(str(config.get("agent")), run))
                 x, y = (np.array(v, dtype=float) for v in zip(*points, strict=True))
-                curves.setdefault(label, []).append((x, y))
+                by_key.setdefault(key, []).append((x, y))
+        names = policy_names(list(by_key))
+        curves = {f"{names[k]} on {k[2]} ({k[1]})": seeds for k, seeds in by_key.items()}
         for label, seeds in curves.items():
             if len(seeds) == 1:
                 ax.plot(*seeds[0], marker="o", label=f"{label}, 1 seed")

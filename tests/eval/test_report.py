@@ -177,3 +177,29 @@ def test_summary_gives_a_room_group_as_one_mean_not_a_line_per_room(tmp_path: Pa
     second = {**data, "groups": {"unseen": {"rooms": 2, "success_mean": 0.9, "ci95": [0.5, 1.0]}}}
     pooled = "\n".join(findings([(tmp_path / "e.json", data), (tmp_path / "f.json", second)]))
     assert "success over the 2 `unseen` rooms (mean of rooms): 80% [" in pooled and "across seeds" in pooled
+
+
+def test_runs_pool_as_seeds_only_when_all_but_the_seed_is_equal(tmp_path: Path) -> None:
+    from reach.eval.report import findings, seed_groups
+
+    def run(name: str, seed: int, steps: int) -> dict:
+        folder = tmp_path / name
+        folder.mkdir()
+        config = {"agent": "dqn", "task": "reach-3dof", "domain": "sim", "seed": seed, "obs_mode": "pixels"}
+        config |= {"image_size": 64, "frame_stack": 1, "steps": steps, "out": str(folder)}
+        (folder / "config.json").write_text(json.dumps(config))
+        entry = {"success_rate": 0.5, "ci95": [0.4, 0.6]}
+        return {"run": str(folder), "episodes": 10, "domains": {"sim": entry}, "paired": {}}
+
+    evals = [
+        (tmp_path / f"{i}.json", d)
+        for i, d in enumerate([run("a", 0, 100), run("b", 1, 100), run("c", 0, 900)])
+    ]
+    lines = "\n".join(findings(evals))
+    assert "dqn, 100 steps trained on `sim` (reach-3dof, 2 seeds)" in lines
+    assert "dqn, 900 steps trained on `sim` (reach-3dof, 1 seed)" in lines
+    groups = seed_groups(evals)
+    assert {k: len(v["sim"]) for k, v in groups.items()} == {
+        ("dqn, 100 steps", "reach-3dof", "sim"): 2,
+        ("dqn, 900 steps", "reach-3dof", "sim"): 1,
+    }
