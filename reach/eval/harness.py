@@ -199,9 +199,32 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         "domains": domains,
     }
     partial = Partial(cfg.out.with_name(cfg.out.name + ".partial.jsonl"), identity, len(units))
+    results = _play(cfg, partial, args)
+    per_domain: dict[str, list[dict[str, Any]]] = {d: [] for d in domains}
+    for (domain, _), records in zip(units, results, strict=True):
+        per_domain[domain].extend(records)
+    out = {
+        "run": portable(cfg.run),  # pretrained:NAME for a shipped policy, on any install
+        "checkpoint": portable(checkpoint),
+        "checkpoint_step": int(state["step"]),
+        "policy": policy,
+        "seed": cfg.seed,
+        "episodes": cfg.episodes,
+        **scored(per_domain, cfg.seed),
+    }
+    atomic_write_json(cfg.out, out)
+    partial.path.unlink(missing_ok=True)
+    print_scores(out)
+    print(f"wrote {cfg.out}")
+    return out
+
+
+def _play(cfg: EvalConfig, partial: Partial, args: list[tuple[Any, ...]]) -> list[list[dict[str, Any]]]:
+    """Every unit's episode records, in unit order (independent of scheduling): those the
+    partial file kept, then the rest, in worker processes when there are several."""
     done = partial.load()
     bar = progress_bar(
-        total=cfg.episodes * len(domains),
+        total=sum(len(a[4]) for a in args),  # every unit's episode seeds
         initial=sum(len(r) for r in done.values()),
         desc="eval",
         unit="ep",
@@ -213,13 +236,13 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         done[index] = records
         bar.update(len(records))
 
-    todo = [i for i in range(len(units)) if i not in done]
+    todo = [i for i in range(len(args)) if i not in done]
     try:
         if cfg.workers == 1 or len(todo) <= 1:
             for i in todo:
                 finished(i, run_chunk(*args[i]))
         else:
-            run_in_workers({i: args[i] for i in todo}, cfg.workers, cfg.worker_timeout, finished)
+            run_in_workers({i: args[i] for i in todo}, cfg.workers, cfg.worker_timeout, finished, run_chunk)
     except BaseException as exc:
         abandon(bar)  # the one-line error follows, not a last progress line
         if isinstance(exc, KeyboardInterrupt):
@@ -229,20 +252,17 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
             raise WorkerError(f"{exc}; {partial.kept()} run the same command to resume") from None
         raise
     bar.close()
-    results = [done[i] for i in range(len(units))]  # in unit order: independent of scheduling
-    per_domain: dict[str, list[dict[str, Any]]] = {d: [] for d in domains}
-    for (domain, _), records in zip(units, results, strict=True):
-        per_domain[domain].extend(records)
-    out = {
-        "run": portable(cfg.run),  # pretrained:NAME for a shipped policy, on any install
-        "checkpoint": portable(checkpoint),
-        "checkpoint_step": int(state["step"]),
-        "policy": policy,
-        "seed": cfg.seed,
-        "episodes": cfg.episodes,
+    return [done[i] for i in range(len(args))]
+
+
+def scored(per_domain: dict[str, list[dict[str, Any]]], seed: int) -> dict[str, Any]:
+    """The eval JSON's ``domains``, ``paired`` and (when a room group was evaluated)
+    ``groups`` entries of every domain's episode records."""
+    domains = list(per_domain)
+    out: dict[str, Any] = {
         "domains": {d: summarize(r) for d, r in per_domain.items()},
         "paired": {
-            f"{a} - {b}": paired_records(per_domain[a], per_domain[b], cfg.seed)
+            f"{a} - {b}": paired_records(per_domain[a], per_domain[b], seed)
             for a, b in combinations(domains, 2)
             if group_of(a) is None or group_of(a) != group_of(b)  # a group's rooms: compared to the rest only
         },
@@ -260,9 +280,12 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
             }
     if groups:
         out["groups"] = groups
-    atomic_write_json(cfg.out, out)
-    partial.path.unlink(missing_ok=True)
-    width = max(24, *map(len, domains))
+    return out
+
+
+def print_scores(out: dict[str, Any]) -> None:
+    """One line per domain and per room group of an eval JSON."""
+    width = max(24, *map(len, out["domains"]))
     for d, entry in out["domains"].items():
         lo, hi = entry["ci95"]
         print(
@@ -275,8 +298,6 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         print(
             f"  {label:<{width}} mean success {group['success_mean']:.1%} [{lo:.1%}, {hi:.1%}] across rooms"
         )
-    print(f"wrote {cfg.out}")
-    return out
 
 
 __all__ = [

@@ -139,16 +139,12 @@ def run_in_workers(
     workers: int,
     timeout: float,
     finished: Callable[[int, Records], None],
-    fn: Callable[..., Records] | None = None,
+    fn: Callable[..., Records],
 ) -> None:
     """Run ``fn(*units[i])`` for every unit in spawned worker processes, calling
     ``finished(i, records)`` as each ends. A worker that dies, or that spends more than
     ``timeout`` seconds on one unit (stopped or stuck), ends the work with a
     :class:`WorkerError` naming its pid and unit; what finished has been handed on."""
-    if fn is None:
-        from reach.eval.harness import run_chunk
-
-        fn = run_chunk
     context = mp.get_context("spawn")
     started = context.SimpleQueue()  # written at once, so an announced unit is never lost
     running: dict[int, tuple[int, float]] = {}

@@ -109,6 +109,24 @@ def run_study(cfg: StudyConfig) -> list[Path]:
     """Run every arm and seed; returns the eval JSON paths."""
     if not cfg.seeds or min(cfg.steps, cfg.episodes, cfg.train_eval_episodes) < 1:
         raise ValueError("seeds, steps, episodes and train_eval_episodes must be given and positive")
+    plan = study_plan(cfg)  # every run's training settings, checked before anything is written
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    evals = []
+    for train_cfg, eval_domains, finished, policies in plan:
+        if not finished:
+            note = " (resuming)" if train_cfg.resume else ""
+            print(f"== training {train_cfg.agent.upper()} on {train_cfg.domain}, seed {train_cfg.seed}{note}")
+            train(train_cfg)
+        evals += [evaluate_arm(cfg, train_cfg, eval_domains, policy) for policy in policies]
+    write_report(ReportConfig(inputs=tuple(evals), out=cfg.out / "report"))
+    record_worst(evals)
+    return evals
+
+
+def study_plan(cfg: StudyConfig) -> list[tuple[TrainConfig, str, bool, tuple[str | None, ...]]]:
+    """Per arm and seed: the run's training settings, its evaluation domains, whether the
+    folder already holds it finished, and the policies to score. A run the folder holds must
+    have been trained with these settings: refused by name, before anything is written."""
     randomized_eval = [cfg.randomized_domain, *(d for d in RANDOMIZED_EVAL if d != cfg.randomized_domain)]
     arms = {
         "synthetic": ("synthetic", ",".join(SYNTHETIC_EVAL)),
@@ -116,86 +134,94 @@ def run_study(cfg: StudyConfig) -> list[Path]:
     }
     if cfg.transfer_domain:
         arms["transfer"] = (cfg.transfer_domain, ",".join([cfg.transfer_domain, *TRANSFER_EVAL]))
-    plan = []  # every run's training settings, checked before anything is written
+    plan = []
     for arm, (domain, eval_domains) in arms.items():
         for seed in cfg.seeds:
-            agent = "transfer" if arm == "transfer" else cfg.agent
-            run = cfg.out / f"{agent}-{arm}-s{seed}" if arm != "transfer" else cfg.out / f"transfer-s{seed}"
-            actions = "discrete" if cfg.agent == "dqn" else "continuous"
-            train_cfg = TrainConfig(
-                out=run,
-                agent=agent,
-                domain=domain,
-                steps=cfg.steps,
-                seed=seed,
-                image_size=cfg.image_size,
-                reward="progress",
-                resume=RunDir(run).resumable,  # a checkpoint, or a run killed before its first
-                eval_every=max(1, cfg.steps // 5),
-                eval_episodes=cfg.train_eval_episodes,
-                checkpoint_every=max(1, cfg.steps // 10),
-                progress=cfg.progress,
-                dqn=cfg.dqn,
-                ddpg=cfg.ddpg,
-                transfer=dataclasses.replace(cfg.transfer, actions=actions),
-            )
-            train_cfg.validate()
-            # a run this folder already holds must have been trained with these settings:
-            # refused by name here, before anything is written, not reused as it is
+            train_cfg = arm_config(cfg, arm, domain, seed)
             try:
                 state = resume_state(train_cfg) if train_cfg.resume else None
             except CheckpointError as exc:
-                raise CheckpointError(f"{exc}; use another --out, or remove {run}") from exc
+                raise CheckpointError(f"{exc}; use another --out, or remove {train_cfg.out}") from exc
             finished = state is not None and is_finished(train_cfg, state)
-            policies = (
-                policies_of({"network": train_cfg.transfer.network}) if agent == "transfer" else (None,)
-            )
+            transfer = train_cfg.agent == "transfer"
+            policies = policies_of({"network": train_cfg.transfer.network}) if transfer else (None,)
             plan.append((train_cfg, eval_domains, finished, policies))
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    evals = []
-    for train_cfg, eval_domains, finished, policies in plan:
-        run, seed = train_cfg.out, train_cfg.seed
-        if not finished:
-            note = " (resuming)" if train_cfg.resume else ""
-            print(f"== training {train_cfg.agent.upper()} on {train_cfg.domain}, seed {seed}{note}")
-            train(train_cfg)
-        for policy in policies:
-            name = f"eval-{run.name}.json" if policy is None else f"eval-{run.name}-{policy}.json"
-            eval_json = cfg.out / name
-            stale = _stale_eval(eval_json, run, seed, cfg.episodes, eval_domains)
-            if stale is not None:
-                which = "" if policy is None else f" ({policy})"
-                print(f"== evaluating {run.name}{which} on {eval_domains}{stale}")
-                evaluate_run(
-                    EvalConfig(
-                        run=run,
-                        out=eval_json,
-                        domains=eval_domains,
-                        episodes=cfg.episodes,
-                        seed=seed,
-                        workers=cfg.workers,
-                        progress=cfg.progress,
-                        policy=policy,
-                    )
-                )
-            evals.append(eval_json)
-    write_report(ReportConfig(inputs=tuple(evals), out=cfg.out / "report"))
+    return plan
+
+
+def arm_config(cfg: StudyConfig, arm: str, domain: str, seed: int) -> TrainConfig:
+    """The training settings of one arm's seed (validated)."""
+    agent = "transfer" if arm == "transfer" else cfg.agent
+    run = cfg.out / f"{agent}-{arm}-s{seed}" if arm != "transfer" else cfg.out / f"transfer-s{seed}"
+    actions = "discrete" if cfg.agent == "dqn" else "continuous"
+    train_cfg = TrainConfig(
+        out=run,
+        agent=agent,
+        domain=domain,
+        steps=cfg.steps,
+        seed=seed,
+        image_size=cfg.image_size,
+        reward="progress",
+        resume=RunDir(run).resumable,  # a checkpoint, or a run killed before its first
+        eval_every=max(1, cfg.steps // 5),
+        eval_episodes=cfg.train_eval_episodes,
+        checkpoint_every=max(1, cfg.steps // 10),
+        progress=cfg.progress,
+        dqn=cfg.dqn,
+        ddpg=cfg.ddpg,
+        transfer=dataclasses.replace(cfg.transfer, actions=actions),
+    )
+    train_cfg.validate()
+    return train_cfg
+
+
+def evaluate_arm(cfg: StudyConfig, train_cfg: TrainConfig, eval_domains: str, policy: str | None) -> Path:
+    """One run's (and policy's) eval JSON on the study's episodes, evaluated again only when
+    the one the folder holds is stale."""
+    run, seed = train_cfg.out, train_cfg.seed
+    name = f"eval-{run.name}.json" if policy is None else f"eval-{run.name}-{policy}.json"
+    eval_json = cfg.out / name
+    stale = _stale_eval(eval_json, run, seed, cfg.episodes, eval_domains)
+    if stale is not None:
+        which = "" if policy is None else f" ({policy})"
+        print(f"== evaluating {run.name}{which} on {eval_domains}{stale}")
+        evaluate_run(
+            EvalConfig(
+                run=run,
+                out=eval_json,
+                domains=eval_domains,
+                episodes=cfg.episodes,
+                seed=seed,
+                workers=cfg.workers,
+                progress=cfg.progress,
+                policy=policy,
+            )
+        )
+    return eval_json
+
+
+def record_worst(evals: list[Path], domain: str = "realistic") -> list[Path]:
+    """A recording of each eval's worst failed episodes on ``domain`` beside its JSON
+    (``NAME-worst-DOMAIN.rrd``), kept when newer than the JSON; the recordings' paths."""
+    recordings = []
     for path in evals:
-        rrd = path.with_name(path.stem + "-worst-realistic.rrd")
+        rrd = path.with_name(f"{path.stem}-worst-{domain}.rrd")
         if rrd.is_file() and rrd.stat().st_mtime_ns > path.stat().st_mtime_ns:
+            recordings.append(rrd)
             continue  # recorded after this evaluation was written: nothing in it changed
         data = json.loads(path.read_text())
-        worst = [w for w in worst_episodes([(path, data)]) if w["domain"] == "realistic"]
+        worst = [w for w in worst_episodes([(path, data)]) if w["domain"] == domain]
         if worst:
             record_run(
                 RecordConfig(
                     run=resolve(data["run"]),
                     out=rrd,
-                    domain="realistic",
+                    domain=domain,
                     episode_seeds=tuple(w["episode_seed"] for w in worst),
                     policy=data.get("policy"),
                 )
             )
+            recordings.append(rrd)
         elif rrd.is_file():
-            rrd.unlink()  # an earlier evaluation's failures; this one has none on realistic
-    return evals
+            rrd.unlink()  # an earlier evaluation's failures; this one has none on the domain
+    return recordings
