@@ -362,17 +362,22 @@ def findings(evals: list[tuple[Path, dict]]) -> list[str]:
         domains = list(dict.fromkeys(dom for d in datas for dom in d["domains"]))
         grouped = {dom for members in ROOM_GROUPS.values() for dom in members}
         for dom in domains:
-            if dom != trained and dom not in grouped:
-                lines += _change_line(dom, trained, domains, datas)
+            if dom == trained or dom in grouped:
+                continue
+            lines += (
+                _change_line(dom, trained, domains, datas)
+                if trained in domains
+                else _success_line(dom, datas)
+            )
         lines += _group_lines(datas)
     return ["## Summary", "", *lines, ""] if lines else []
 
 
 def _own_line(who: str, trained: str, datas: list[dict[str, Any]]) -> list[str]:
-    """The in-domain success of one policy's seeds (nothing when none was scored there)."""
+    """The in-domain success of one policy's seeds (or that it was not scored there)."""
     own = [d["domains"][trained]["success_rate"] for d in datas if trained in d["domains"]]
     if not own:
-        return []
+        return [f"- {who}: not scored in its own domain here."]
     if len(own) > 1:
         agg = across_seeds(own)
         return [f"- {who}: in-domain success {_pct(agg['mean'], agg['ci95'])} across seeds."]
@@ -397,6 +402,17 @@ def _change_line(dom: str, trained: str, domains: list[str], datas: list[dict[st
         how = f"paired over {n} episodes"
     what = "readings recovery on" if against == base else "change to"
     return [f"  - {what} `{dom}` against `{against}`: {_pct(mean, ci, True)} ({how})."]
+
+
+def _success_line(dom: str, datas: list[dict[str, Any]]) -> list[str]:
+    """The success on ``dom`` of a policy not scored in its own domain (nothing to pair it
+    with): with its interval over episodes for one seed, across seeds for several."""
+    rates = [d["domains"][dom]["success_rate"] for d in datas if dom in d["domains"]]
+    if len(rates) > 1:
+        agg = across_seeds(rates)
+        return [f"  - success on `{dom}`: {_pct(agg['mean'], agg['ci95'])} (interval across seeds)."]
+    entry = next(d for d in datas if dom in d["domains"])["domains"][dom]
+    return [f"  - success on `{dom}`: {_pct(entry['success_rate'], entry['ci95'])}."]
 
 
 def _group_lines(datas: list[dict[str, Any]]) -> list[str]:
