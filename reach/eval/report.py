@@ -511,87 +511,111 @@ def figures(runs: list[tuple[Path, dict]], evals: list[tuple[Path, dict]]) -> di
 
     out: dict[str, bytes] = {}
     if evals:
-        rows, columns, values, cells = _matrix(evals)
-        fig, ax = plt.subplots(figsize=(1.8 + 1.9 * len(columns), 1.0 + 0.6 * len(rows)))
-        ax.imshow(np.nan_to_num(values, nan=0.0), vmin=0, vmax=1, cmap="viridis", aspect="auto")
-        ax.set_xticks(range(len(columns)), columns, rotation=20, ha="right")
-        ax.set_yticks(range(len(rows)), rows)
-        for i in range(len(rows)):
-            for j in range(len(columns)):
-                ax.text(j, i, cells[i][j] or "-", ha="center", va="center", color="w", fontsize=8)
-        ax.set_title("transfer matrix: greedy success rate [95% CI]")
-        out["transfer_matrix.png"] = _png(fig)
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        labels, data = [], []
-        for _, ev in evals:
-            for name, entry in ev["domains"].items():
-                labels.append(f"{_row_label(ev).split(' (')[0]}\n-> {name}")
-                data.append([r["final_distance"] for r in entry["per_episode"]])
-        ax.boxplot(data)
-        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7, rotation=20)
-        ax.set_ylabel("final distance (m)")
-        ax.set_title("final distance to the target per evaluation domain")
-        out["final_distance.png"] = _png(fig)
-        rows, columns, values, _ = _matrix(evals)
-        intervals = [_columns(data) for _, data in evals]
-        fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(columns) * max(1, len(rows)) ** 0.5), 3.5))
-        width = 0.8 / len(rows)
-        for i, row in enumerate(rows):
-            xs = np.arange(len(columns)) + (i - (len(rows) - 1) / 2) * width
-            heights = np.nan_to_num(values[i], nan=0.0)
-            cis = [intervals[i].get(c, (0.0, [0.0, 0.0]))[1] for c in columns]
-            bounds = np.array(cis, dtype=float).reshape(-1, 2)
-            err = np.stack([heights - bounds[:, 0], bounds[:, 1] - heights])
-            ax.bar(xs, heights, width, yerr=np.clip(err, 0, None), capsize=3, label=row)
-        ax.set_xticks(range(len(columns)), columns, rotation=20, ha="right", fontsize=8)
-        ax.set_ylabel("greedy success")
-        ax.set_ylim(0, 1.05)
-        ax.set_title("success per evaluation domain, with 95% intervals")
-        ax.legend(fontsize=7)
-        out["success.png"] = _png(fig)
+        out["transfer_matrix.png"] = _png(_matrix_figure(plt, evals))
+        out["final_distance.png"] = _png(_distance_figure(plt, evals))
+        out["success.png"] = _png(_success_figure(plt, evals))
     if runs:
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        by_key: dict[tuple[str, str, str, str], list[tuple[np.ndarray, np.ndarray]]] = {}
-        for run, config in runs:
-            points = [(r["step"], r["eval/success_rate"]) for r in _metrics(run) if "eval/success_rate" in r]
-            if points:
-                key = policy_key(config, _shipped_label(str(config.get("agent")), run))
-                x, y = (np.array(v, dtype=float) for v in zip(*points, strict=True))
-                by_key.setdefault(key, []).append((x, y))
-        names = policy_names(list(by_key))
-        curves = {f"{names[k]} on {k[2]} ({k[1]})": seeds for k, seeds in by_key.items()}
-        for label, seeds in curves.items():
-            if len(seeds) == 1:
-                ax.plot(*seeds[0], marker="o", label=f"{label}, 1 seed")
-                continue
-            steps = np.unique(np.concatenate([x for x, _ in seeds]))
-            ys = np.array([np.interp(steps, x, y, right=np.nan) for x, y in seeds])
-            (line,) = ax.plot(steps, np.nanmean(ys, axis=0), label=f"{label}, mean of {len(seeds)} seeds")
-            ax.fill_between(
-                steps, np.nanmin(ys, axis=0), np.nanmax(ys, axis=0), alpha=0.25, color=line.get_color()
-            )
-        ax.set_xlabel("env steps")
-        ax.set_ylabel("greedy success (held-out seeds)")
-        ax.set_ylim(-0.02, 1.02)
-        ax.set_title("learning curves")
-        if ax.lines:
-            ax.legend(fontsize=7)
-        out["learning_curves.png"] = _png(fig)
+        out["learning_curves.png"] = _png(_curves_figure(plt, runs))
     if evals:
-        from reach.vision.frames import FramesConfig, observation_grid
-
-        task = _eval_config(evals[0][1]).get("task", "reach-3dof")
-        domains = ",".join(dict.fromkeys(d for _, ev in evals for d in ev["domains"]))
-        seed = int(evals[0][1]["seed"])
-        grid = observation_grid(
-            FramesConfig(out=Path("unused.png"), task=task, domains=domains, episodes=4, seed=seed)
-        )
-        import cv2
-
-        ok, buf = cv2.imencode(".png", cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
-        if ok:
-            out["frames.png"] = buf.tobytes()
+        frames = _frames_png(evals)
+        if frames is not None:
+            out["frames.png"] = frames
     return out
+
+
+def _matrix_figure(plt: Any, evals: list[tuple[Path, dict]]) -> Any:
+    rows, columns, values, cells = _matrix(evals)
+    fig, ax = plt.subplots(figsize=(1.8 + 1.9 * len(columns), 1.0 + 0.6 * len(rows)))
+    ax.imshow(np.nan_to_num(values, nan=0.0), vmin=0, vmax=1, cmap="viridis", aspect="auto")
+    ax.set_xticks(range(len(columns)), columns, rotation=20, ha="right")
+    ax.set_yticks(range(len(rows)), rows)
+    for i in range(len(rows)):
+        for j in range(len(columns)):
+            ax.text(j, i, cells[i][j] or "-", ha="center", va="center", color="w", fontsize=8)
+    ax.set_title("transfer matrix: greedy success rate [95% CI]")
+    return fig
+
+
+def _distance_figure(plt: Any, evals: list[tuple[Path, dict]]) -> Any:
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    labels, data = [], []
+    for _, ev in evals:
+        for name, entry in ev["domains"].items():
+            labels.append(f"{_row_label(ev).split(' (')[0]}\n-> {name}")
+            data.append([r["final_distance"] for r in entry["per_episode"]])
+    ax.boxplot(data)
+    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7, rotation=20)
+    ax.set_ylabel("final distance (m)")
+    ax.set_title("final distance to the target per evaluation domain")
+    return fig
+
+
+def _success_figure(plt: Any, evals: list[tuple[Path, dict]]) -> Any:
+    rows, columns, values, _ = _matrix(evals)
+    intervals = [_columns(data) for _, data in evals]
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(columns) * max(1, len(rows)) ** 0.5), 3.5))
+    width = 0.8 / len(rows)
+    for i, row in enumerate(rows):
+        xs = np.arange(len(columns)) + (i - (len(rows) - 1) / 2) * width
+        heights = np.nan_to_num(values[i], nan=0.0)
+        cis = [intervals[i].get(c, (0.0, [0.0, 0.0]))[1] for c in columns]
+        bounds = np.array(cis, dtype=float).reshape(-1, 2)
+        err = np.stack([heights - bounds[:, 0], bounds[:, 1] - heights])
+        ax.bar(xs, heights, width, yerr=np.clip(err, 0, None), capsize=3, label=row)
+    ax.set_xticks(range(len(columns)), columns, rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("greedy success")
+    ax.set_ylim(0, 1.05)
+    ax.set_title("success per evaluation domain, with 95% intervals")
+    ax.legend(fontsize=7)
+    return fig
+
+
+def _curves_figure(plt: Any, runs: list[tuple[Path, dict]]) -> Any:
+    """In-training greedy success of each policy's runs: one line for one seed, the mean
+    and the range over seeds for several."""
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    by_key: dict[tuple[str, str, str, str], list[tuple[np.ndarray, np.ndarray]]] = {}
+    for run, config in runs:
+        points = [(r["step"], r["eval/success_rate"]) for r in _metrics(run) if "eval/success_rate" in r]
+        if points:
+            key = policy_key(config, _shipped_label(str(config.get("agent")), run))
+            x, y = (np.array(v, dtype=float) for v in zip(*points, strict=True))
+            by_key.setdefault(key, []).append((x, y))
+    names = policy_names(list(by_key))
+    for key, seeds in by_key.items():
+        label = f"{names[key]} on {key[2]} ({key[1]})"
+        if len(seeds) == 1:
+            ax.plot(*seeds[0], marker="o", label=f"{label}, 1 seed")
+            continue
+        steps = np.unique(np.concatenate([x for x, _ in seeds]))
+        ys = np.array([np.interp(steps, x, y, right=np.nan) for x, y in seeds])
+        (line,) = ax.plot(steps, np.nanmean(ys, axis=0), label=f"{label}, mean of {len(seeds)} seeds")
+        ax.fill_between(
+            steps, np.nanmin(ys, axis=0), np.nanmax(ys, axis=0), alpha=0.25, color=line.get_color()
+        )
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("greedy success (held-out seeds)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title("learning curves")
+    if ax.lines:
+        ax.legend(fontsize=7)
+    return fig
+
+
+def _frames_png(evals: list[tuple[Path, dict]]) -> bytes | None:
+    """A grid of observations of every evaluated domain, as PNG bytes."""
+    import cv2
+
+    from reach.vision.frames import FramesConfig, observation_grid
+
+    task = _eval_config(evals[0][1]).get("task", "reach-3dof")
+    domains = ",".join(dict.fromkeys(d for _, ev in evals for d in ev["domains"]))
+    seed = int(evals[0][1]["seed"])
+    grid = observation_grid(
+        FramesConfig(out=Path("unused.png"), task=task, domains=domains, episodes=4, seed=seed)
+    )
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
+    return buf.tobytes() if ok else None
 
 
 def worst_episodes(evals: list[tuple[Path, dict]]) -> list[dict[str, Any]]:
