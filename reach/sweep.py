@@ -242,12 +242,7 @@ def _overrides(path: Path, cls: type, table: Any, where: str, skip: set[str]) ->
 
 def load_sweep(path: Path) -> SweepSpec:
     """Read and validate a sweep file; every trial's training settings are checked too."""
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SweepError(f"sweep file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise _fail(path, f"not valid TOML: {exc}") from exc
+    data = _read_toml(path)
     known = {f.name for f in dataclasses.fields(SweepSpec)}
     unknown = sorted(set(data) - known)
     if unknown:
@@ -260,41 +255,74 @@ def load_sweep(path: Path) -> SweepSpec:
     bad = [a for a in agents if a not in AGENT_CONFIGS]
     if bad:
         raise _fail(path, f"agents: unknown {bad}; valid: {', '.join(sorted(AGENT_CONFIGS))}")
+    exact = data.get("exact_resume", True)
+    if not isinstance(exact, bool):
+        raise _fail(path, f"exact_resume must be true or false, got {exact!r}")
+    spec = SweepSpec(
+        agents=agents,
+        tasks=_strings(path, data, "tasks"),
+        train_domains=_domains(path, data, "train_domains"),
+        eval_domains=_domains(path, data, "eval_domains"),
+        seeds=_seeds(path, data),
+        exact_resume=exact,
+        resources=_resources(path, data),
+        train=_train_overrides(path, data),
+        **_counts(path, data),
+    )
+    _check_trials(path, spec)
+    return spec
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SweepError(f"sweep file not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise _fail(path, f"not valid TOML: {exc}") from exc
+
+
+def _seeds(path: Path, data: dict[str, Any]) -> tuple[int, ...]:
     seeds = data["seeds"]
     if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
         raise _fail(path, f"seeds must be a non-empty list of integers >= 0, got {seeds!r}")
     if len(set(seeds)) != len(seeds):
         raise _fail(path, f"seeds lists a seed twice: {seeds}")
+    return tuple(seeds)
+
+
+def _counts(path: Path, data: dict[str, Any]) -> dict[str, int]:
+    """The sweep's integer keys, each at least its bound."""
     ints = {}
     for key, low in (("steps", 1), ("eval_episodes", 1), ("eval_seed", 0), ("max_retries", 0)):
         value = data.get(key, getattr(SweepSpec, key, None))
         if not isinstance(value, int) or isinstance(value, bool) or value < low:
             raise _fail(path, f"{key} must be an integer >= {low}, got {value!r}")
         ints[key] = value
-    exact = data.get("exact_resume", True)
-    if not isinstance(exact, bool):
-        raise _fail(path, f"exact_resume must be true or false, got {exact!r}")
-    res = _overrides(path, Resources, data.get("resources", {}), "resources", set())
-    resources = Resources(**res)
+    return ints
+
+
+def _resources(path: Path, data: dict[str, Any]) -> Resources:
+    resources = Resources(**_overrides(path, Resources, data.get("resources", {}), "resources", set()))
     if not (resources.cpus > 0 and resources.gpu >= 0 and math.isfinite(resources.cpus + resources.gpu)):
         raise _fail(path, f"resources: cpus must be finite and > 0, gpu finite and >= 0, got {resources}")
+    return resources
+
+
+def _train_overrides(path: Path, data: dict[str, Any]) -> dict[str, Any]:
+    """The ``[train]`` table (and its ``[train.AGENT]`` tables) as typed overrides."""
     train_table = dict(data.get("train", {}))
     nested = {k: train_table.pop(k) for k in AGENT_CONFIGS if k in train_table}
     train = _overrides(path, TrainConfig, train_table, "train", _RESERVED | set(AGENT_CONFIGS))
     for key, cls in AGENT_CONFIGS.items():
         if key in nested:
             train[key] = _overrides(path, cls, nested[key], f"train.{key}", set())
-    spec = SweepSpec(
-        agents=agents,
-        tasks=_strings(path, data, "tasks"),
-        train_domains=_domains(path, data, "train_domains"),
-        eval_domains=_domains(path, data, "eval_domains"),
-        seeds=tuple(seeds),
-        exact_resume=exact,
-        resources=resources,
-        train=train,
-        **ints,
-    )
+    return train
+
+
+def _check_trials(path: Path, spec: SweepSpec) -> None:
+    """Refuse an evaluation domain that does not exist, two trials sharing a folder, and a
+    trial whose training settings are invalid."""
     from reach.vision.domains import check_domain
 
     for domain in spec.eval_domains:
@@ -311,7 +339,6 @@ def load_sweep(path: Path) -> SweepSpec:
             train_config(spec, trial, Path("unused")).validate()
         except ValueError as exc:
             raise _fail(path, f"trial {trial.name}: {exc}") from exc
-    return spec
 
 
 def trials(spec: SweepSpec) -> list[Trial]:
@@ -508,6 +535,45 @@ def _start_ray(cfg: SweepConfig) -> Any:
     return ray
 
 
+def _run_on_ray(
+    cfg: SweepConfig, spec: SweepSpec, todo: list[Trial], runs: dict[str, Path], board: Board
+) -> dict[str, Any]:
+    """Each trial of ``todo`` run as a Ray task (retried by Ray), the board updated as they
+    end; every trial's outcome. The board is closed and Ray shut down on the way out."""
+    outcome: dict[str, Any] = {}
+    ray = _start_ray(cfg)
+    try:
+        remote = ray.remote(run_trial).options(
+            num_cpus=spec.resources.cpus,
+            num_gpus=spec.resources.gpu,
+            max_retries=spec.max_retries,
+            retry_exceptions=True,
+        )
+        spec_json = spec.to_json()
+        out = str(cfg.out.resolve())
+        refs = {remote.remote(spec_json, dataclasses.asdict(t), out): t for t in todo}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=len(pending), timeout=0.5)
+            board.poll()
+            for ref in ready:
+                name = refs[ref].name
+                try:
+                    result = ray.get(ref)
+                    outcome[name] = {"state": "done", **result}
+                    rates = ", ".join(f"{d} {s:.0%}" for d, s in result["success"].items())
+                    board.set(name, "done", rates)
+                except Exception as exc:  # retries exhausted
+                    error = trial_state(runs[name]).get("error") or str(exc).splitlines()[0]
+                    outcome[name] = {"state": "failed", "error": error}
+                    board.set(name, "failed", error)
+        board.poll()
+    finally:
+        board.close()
+        ray.shutdown()
+    return outcome
+
+
 def run_sweep(cfg: SweepConfig) -> dict[str, Any]:
     """Validate, skip finished trials, run the rest on Ray; returns each trial's outcome."""
     spec = load_sweep(cfg.config)
@@ -534,35 +600,7 @@ def run_sweep(cfg: SweepConfig) -> dict[str, Any]:
         board.set(t.name, "done", "finished earlier")
     outcome: dict[str, Any] = {t.name: {"state": "done"} for t in finished}
     if todo:
-        ray = _start_ray(cfg)
-        try:
-            remote = ray.remote(run_trial).options(
-                num_cpus=spec.resources.cpus,
-                num_gpus=spec.resources.gpu,
-                max_retries=spec.max_retries,
-                retry_exceptions=True,
-            )
-            spec_json = spec.to_json()
-            refs = {remote.remote(spec_json, dataclasses.asdict(t), str(out)): t for t in todo}
-            pending = list(refs)
-            while pending:
-                ready, pending = ray.wait(pending, num_returns=len(pending), timeout=0.5)
-                board.poll()
-                for ref in ready:
-                    name = refs[ref].name
-                    try:
-                        result = ray.get(ref)
-                        outcome[name] = {"state": "done", **result}
-                        rates = ", ".join(f"{d} {s:.0%}" for d, s in result["success"].items())
-                        board.set(name, "done", rates)
-                    except Exception as exc:  # retries exhausted
-                        error = trial_state(runs[name]).get("error") or str(exc).splitlines()[0]
-                        outcome[name] = {"state": "failed", "error": error}
-                        board.set(name, "failed", error)
-            board.poll()
-        finally:
-            board.close()
-            ray.shutdown()
+        outcome |= _run_on_ray(cfg, spec, todo, runs, board)
     else:
         board.close()
     failed = [name for name, o in outcome.items() if o["state"] == "failed"]

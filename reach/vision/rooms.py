@@ -18,7 +18,7 @@ probe's first frame, so that the target stands out wherever it may lie.
 from __future__ import annotations
 
 import functools
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,22 +137,14 @@ def _jitter(rng: np.random.Generator, color: tuple[float, ...], amount: float = 
 
 
 def draw_room(generator: RoomGenerator, index: int, rng: np.random.Generator) -> AppearanceSpec:
-    """One candidate for room ``index``, every value drawn from ``rng`` (the rule unchecked)."""
+    """One candidate for room ``index``, every value drawn from ``rng`` (the rule unchecked),
+    in a fixed order: the generated rooms depend on it."""
     palette = generator.palettes[list(generator.palettes)[index % len(generator.palettes)]]
 
     def pick() -> tuple[float, ...]:
         return _jitter(rng, palette[int(rng.integers(len(palette)))])
 
-    def surface() -> TextureSpec:
-        kind = generator.kinds[int(rng.integers(len(generator.kinds)))]
-        return TextureSpec(
-            kinds=(kind,),
-            color1=fixed(*pick()),
-            color2=fixed(*pick()),
-            scale=fixed(float(rng.uniform(0.1, 0.3))),
-        )
-
-    table = surface()
+    table = _surface(generator, rng, pick)
     table_colors = np.array([table.color1.low, table.color2.low])
 
     def visible() -> tuple[float, ...]:
@@ -168,56 +160,82 @@ def draw_room(generator: RoomGenerator, index: int, rng: np.random.Generator) ->
     warmth = rng.uniform(-0.15, 0.15)  # warm (positive) or cool light
     strength = rng.uniform(0.4, 0.9)
     diffuse = np.clip(strength * np.array([1 + warmth, 1.0, 1 - warmth]), 0.0, 1.0)
+    colors = ColorsSpec(
+        link1=fixed(*link1),
+        link2=fixed(*link2),
+        link3=fixed(*link3),
+        joints=fixed(*pick()),
+        base=fixed(*pick()),
+        target=fixed(*target),
+    )
+    background = _surface(generator, rng, pick)
+    arm_material, table_material = _material(rng, 0.8), _material(rng, 0.5)
+    lighting = _lighting(rng, lights, diffuse)
+    camera = CameraSpec(
+        pos_offset=fixed(*np.clip(rng.normal(0.0, [0.05, 0.05, 0.08]), -0.15, 0.15).tolist()),
+        rot_offset=fixed(*np.clip(rng.normal(0.0, 3.0, 3), -7.0, 7.0).tolist()),
+        fovy=fixed(float(rng.uniform(44.0, 56.0))),
+    )
+    distractors = DistractorSpec(
+        count=(n := int(rng.integers(0, 5)), n),
+        shapes=tuple(ALL_SHAPES[i] for i in sorted(rng.choice(len(ALL_SHAPES), 2, replace=False))),
+        size=fixed(float(rng.uniform(0.03, 0.09))),
+        color=fixed(*pick()),
+    )
     return AppearanceSpec(
         name=f"{generator.prefix}-{index:02d}",
-        colors=ColorsSpec(
-            link1=fixed(*link1),
-            link2=fixed(*link2),
-            link3=fixed(*link3),
-            joints=fixed(*pick()),
-            base=fixed(*pick()),
-            target=fixed(*target),
-        ),
+        colors=colors,
         table_texture=table,
-        background_texture=surface(),
-        arm_material=MaterialSpec(
-            specular=fixed(float(rng.uniform(0, 0.8))), shininess=fixed(float(rng.uniform(0, 0.8)))
-        ),
-        table_material=MaterialSpec(
-            specular=fixed(float(rng.uniform(0, 0.5))), shininess=fixed(float(rng.uniform(0, 0.5)))
-        ),
-        lighting=LightingSpec(
-            count=(lights, lights),
-            pos_offset=fixed(*rng.uniform(-0.6, 0.6, 3).tolist()),
-            dir_offset=fixed(*rng.uniform(-0.25, 0.25, 3).tolist()),
-            diffuse=fixed(*diffuse.tolist()),
-            ambient=fixed(*([float(rng.uniform(0.0, 0.15))] * 3)),
-            headlight_ambient=fixed(float(rng.uniform(0.1, 0.4))),
-            headlight_diffuse=fixed(float(rng.uniform(0.15, 0.5))),
-            shadows=bool(rng.random() < 0.5),
-        ),
-        camera=CameraSpec(
-            pos_offset=fixed(*np.clip(rng.normal(0.0, [0.05, 0.05, 0.08]), -0.15, 0.15).tolist()),
-            rot_offset=fixed(*np.clip(rng.normal(0.0, 3.0, 3), -7.0, 7.0).tolist()),
-            fovy=fixed(float(rng.uniform(44.0, 56.0))),
-        ),
-        distractors=DistractorSpec(
-            count=(n := int(rng.integers(0, 5)), n),
-            shapes=tuple(ALL_SHAPES[i] for i in sorted(rng.choice(len(ALL_SHAPES), 2, replace=False))),
-            size=fixed(float(rng.uniform(0.03, 0.09))),
-            color=fixed(*pick()),
-        ),
-        effects=EffectsSpec(
-            brightness=fixed(float(rng.uniform(-0.08, 0.08))),
-            contrast=fixed(float(rng.uniform(0.85, 1.2))),
-            gamma=fixed(float(rng.uniform(0.85, 1.25))),
-            saturation=fixed(float(rng.uniform(0.7, 1.3))),
-            vignetting=fixed(float(rng.uniform(0.0, 0.35))),
-            blur=fixed(float(rng.uniform(0.0, 0.8))),
-            gaussian_noise=fixed(float(rng.uniform(0.0, 5.0))),
-            shot_noise=fixed(float(rng.uniform(0.0, 0.3))),
-            jpeg_quality=fixed(float(rng.choice([0.0, rng.uniform(50, 95)]))),
-        ),
+        background_texture=background,
+        arm_material=arm_material,
+        table_material=table_material,
+        lighting=lighting,
+        camera=camera,
+        distractors=distractors,
+        effects=_effects(rng),
+    )
+
+
+def _surface(
+    generator: RoomGenerator, rng: np.random.Generator, pick: Callable[[], tuple[float, ...]]
+) -> TextureSpec:
+    """A table or background texture of one of the generator's kinds in palette colours."""
+    kind = generator.kinds[int(rng.integers(len(generator.kinds)))]
+    return TextureSpec(
+        kinds=(kind,), color1=fixed(*pick()), color2=fixed(*pick()), scale=fixed(float(rng.uniform(0.1, 0.3)))
+    )
+
+
+def _material(rng: np.random.Generator, high: float) -> MaterialSpec:
+    return MaterialSpec(
+        specular=fixed(float(rng.uniform(0, high))), shininess=fixed(float(rng.uniform(0, high)))
+    )
+
+
+def _lighting(rng: np.random.Generator, lights: int, diffuse: np.ndarray) -> LightingSpec:
+    return LightingSpec(
+        count=(lights, lights),
+        pos_offset=fixed(*rng.uniform(-0.6, 0.6, 3).tolist()),
+        dir_offset=fixed(*rng.uniform(-0.25, 0.25, 3).tolist()),
+        diffuse=fixed(*diffuse.tolist()),
+        ambient=fixed(*([float(rng.uniform(0.0, 0.15))] * 3)),
+        headlight_ambient=fixed(float(rng.uniform(0.1, 0.4))),
+        headlight_diffuse=fixed(float(rng.uniform(0.15, 0.5))),
+        shadows=bool(rng.random() < 0.5),
+    )
+
+
+def _effects(rng: np.random.Generator) -> EffectsSpec:
+    return EffectsSpec(
+        brightness=fixed(float(rng.uniform(-0.08, 0.08))),
+        contrast=fixed(float(rng.uniform(0.85, 1.2))),
+        gamma=fixed(float(rng.uniform(0.85, 1.25))),
+        saturation=fixed(float(rng.uniform(0.7, 1.3))),
+        vignetting=fixed(float(rng.uniform(0.0, 0.35))),
+        blur=fixed(float(rng.uniform(0.0, 0.8))),
+        gaussian_noise=fixed(float(rng.uniform(0.0, 5.0))),
+        shot_noise=fixed(float(rng.uniform(0.0, 0.3))),
+        jpeg_quality=fixed(float(rng.choice([0.0, rng.uniform(50, 95)]))),
     )
 
 
