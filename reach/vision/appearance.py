@@ -348,65 +348,69 @@ def _parse(cls: type, data: Any, where: str) -> Any:
         raise AppearanceError(
             f"{where + '.' if where else ''}{unknown[0]}: unknown field; valid: {', '.join(names)}"
         )
-    kwargs: dict[str, Any] = {}
-    for name, value in data.items():
-        f = names[name]
-        here = f"{where}.{name}" if where else name
-        hint = hints[name]
-        meta = f.metadata
-        if hint is Range:
-            kwargs[name] = _parse_range(value, meta["dim"], meta["bounds"], here)
-        elif dataclasses.is_dataclass(hint):
-            kwargs[name] = _parse(hint, value, here)
-        elif hint is bool:
-            if not isinstance(value, bool):
-                raise AppearanceError(f"{here}: expected true or false, got {_excerpt(value)}")
-            kwargs[name] = value
-        elif hint is str:
-            if not isinstance(value, str):
-                raise AppearanceError(f"{here}: expected a string, got {_excerpt(value)}")
-            kwargs[name] = value
-        elif hint is int:
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise AppearanceError(f"{here}: expected an integer, got {_excerpt(value)}")
-            lo, hi = meta["bounds"]
-            if not lo <= value <= hi:
-                raise AppearanceError(f"{here}: must lie in [{lo}, {hi}], got {value}")
-            kwargs[name] = value
-        elif hint is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise AppearanceError(f"{here}: expected a number, got {_excerpt(value)}")
-            lo, hi = meta["bounds"]
-            if not lo <= value <= hi:
-                raise AppearanceError(f"{here}: must lie in [{lo}, {hi}], got {value}")
-            kwargs[name] = float(value)
-        elif "choices" in meta:
-            items = [value] if isinstance(value, str) else value
-            if (
-                not isinstance(items, (list, tuple))
-                or not items
-                or not all(isinstance(v, str) for v in items)
-            ):
-                raise AppearanceError(f"{here}: expected a list of names from {', '.join(meta['choices'])}")
-            bad = [v for v in items if v not in meta["choices"]]
-            if bad:
-                raise AppearanceError(f"{here}: unknown {bad[0]!r}; valid: {', '.join(meta['choices'])}")
-            kwargs[name] = tuple(items)
-        else:  # (low, high) integer counts
-            lo, hi = meta["bounds"]
-            pair = [value, value] if isinstance(value, int) and not isinstance(value, bool) else value
-            if (
-                not isinstance(pair, (list, tuple))
-                or len(pair) != 2
-                or not all(isinstance(v, int) and not isinstance(v, bool) for v in pair)
-            ):
-                raise AppearanceError(
-                    f"{here}: expected an integer or [low, high] integers, got {_excerpt(value)}"
-                )
-            if not lo <= pair[0] <= pair[1] <= hi:
-                raise AppearanceError(f"{here}: need {lo} <= low <= high <= {hi}, got {list(pair)}")
-            kwargs[name] = (int(pair[0]), int(pair[1]))
+    kwargs = {
+        name: _parse_field(hints[name], names[name].metadata, value, f"{where}.{name}" if where else name)
+        for name, value in data.items()
+    }
     return dataclasses.replace(cls(), **kwargs)
+
+
+def _parse_field(hint: Any, meta: Any, value: Any, here: str) -> Any:
+    """One field's value, by its type: a range, a nested table, a flag, a string, a bounded
+    number, names from a list of choices, or a [low, high] pair of counts."""
+    if hint is Range:
+        return _parse_range(value, meta["dim"], meta["bounds"], here)
+    if dataclasses.is_dataclass(hint):
+        return _parse(hint, value, here)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise AppearanceError(f"{here}: expected true or false, got {_excerpt(value)}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise AppearanceError(f"{here}: expected a string, got {_excerpt(value)}")
+        return value
+    if hint in (int, float):
+        return _parse_number(hint, meta, value, here)
+    if "choices" in meta:
+        return _parse_choices(meta["choices"], value, here)
+    return _parse_counts(meta["bounds"], value, here)
+
+
+def _parse_number(hint: type, meta: Any, value: Any, here: str) -> Any:
+    if hint is int and (isinstance(value, bool) or not isinstance(value, int)):
+        raise AppearanceError(f"{here}: expected an integer, got {_excerpt(value)}")
+    if hint is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise AppearanceError(f"{here}: expected a number, got {_excerpt(value)}")
+    lo, hi = meta["bounds"]
+    if not lo <= value <= hi:
+        raise AppearanceError(f"{here}: must lie in [{lo}, {hi}], got {value}")
+    return float(value) if hint is float else value
+
+
+def _parse_choices(choices: tuple[str, ...], value: Any, here: str) -> tuple[str, ...]:
+    items = [value] if isinstance(value, str) else value
+    if not isinstance(items, (list, tuple)) or not items or not all(isinstance(v, str) for v in items):
+        raise AppearanceError(f"{here}: expected a list of names from {', '.join(choices)}")
+    bad = [v for v in items if v not in choices]
+    if bad:
+        raise AppearanceError(f"{here}: unknown {bad[0]!r}; valid: {', '.join(choices)}")
+    return tuple(items)
+
+
+def _parse_counts(bounds: tuple[int, int], value: Any, here: str) -> tuple[int, int]:
+    """``(low, high)`` integer counts from an integer or a pair."""
+    lo, hi = bounds
+    pair = [value, value] if isinstance(value, int) and not isinstance(value, bool) else value
+    if (
+        not isinstance(pair, (list, tuple))
+        or len(pair) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in pair)
+    ):
+        raise AppearanceError(f"{here}: expected an integer or [low, high] integers, got {_excerpt(value)}")
+    if not lo <= pair[0] <= pair[1] <= hi:
+        raise AppearanceError(f"{here}: need {lo} <= low <= high <= {hi}, got {list(pair)}")
+    return int(pair[0]), int(pair[1])
 
 
 def parse_appearance(data: Any) -> AppearanceSpec:
@@ -507,18 +511,12 @@ class Sampled:
 
 
 def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray) -> Sampled:
-    """Draw one episode's appearance (every draw happens whatever is fixed, but see shadows)."""
+    """Draw one episode's appearance (every draw happens whatever is fixed, but see shadows),
+    in a fixed order: colours, textures, materials, lights, camera, distractors, effects."""
     colors = {f.name: getattr(spec.colors, f.name).sample(rng) for f in dataclasses.fields(spec.colors)}
-    textures = {}
-    for name in ("table_texture", "background_texture"):
-        t: TextureSpec = getattr(spec, name)
-        kind = t.kinds[int(rng.integers(len(t.kinds)))]
-        textures[name] = (
-            kind,
-            t.color1.sample(rng),
-            t.color2.sample(rng),
-            float(t.scale.sample(rng)[0]),
-        )
+    textures = {
+        name: _sample_texture(getattr(spec, name), rng) for name in ("table_texture", "background_texture")
+    }
     materials = {
         name: tuple(
             float(getattr(getattr(spec, name), k).sample(rng)[0])
@@ -526,26 +524,68 @@ def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray
         )
         for name in ("arm_material", "table_material", "background_material")
     }
-    lt = spec.lighting
-    lights_on = int(rng.integers(lt.count[0], lt.count[1] + 1))
-    light_pos = np.stack([lt.pos_offset.sample(rng) for _ in range(MAX_LIGHTS)])
-    light_dir = np.stack([lt.dir_offset.sample(rng) for _ in range(MAX_LIGHTS)])
-    diffuse, ambient, specular = (
-        lt.diffuse.sample(rng),
-        lt.ambient.sample(rng),
-        lt.specular.sample(rng),
-    )
-    headlight = (
-        float(lt.headlight_ambient.sample(rng)[0]),
-        float(lt.headlight_diffuse.sample(rng)[0]),
-    )
+    lights = _sample_lights(spec.lighting, rng)
     cam = spec.camera
     cam_pos, cam_rot, fovy = (
         cam.pos_offset.sample(rng),
         cam.rot_offset.sample(rng),
         float(cam.fovy.sample(rng)[0]),
     )
-    ds = spec.distractors
+    distractors = _sample_distractors(spec.distractors, rng, target_xy)
+    effects = {
+        f.name: float(getattr(spec.effects, f.name).sample(rng)[0]) for f in dataclasses.fields(spec.effects)
+    }
+    texture_seed, noise_seed = (int(s) for s in rng.integers(2**63, size=2))
+    # Drawn last and only for a chance strictly between 0 and 1, so that specs without one
+    # sample exactly the episodes they sampled before the field existed.
+    shadows = spec.needs_shadows()
+    if shadows and spec.lighting.shadow_chance < 1:
+        shadows = bool(rng.random() < spec.lighting.shadow_chance)
+    return Sampled(
+        colors=colors,
+        textures=textures,
+        materials=materials,
+        **lights,
+        shadows=shadows,
+        camera_pos_offset=cam_pos,
+        camera_rot_offset=cam_rot,
+        camera_fovy=fovy,
+        distractors=distractors,
+        effects=effects,
+        texture_seed=texture_seed,
+        noise_seed=noise_seed,
+    )
+
+
+def _sample_texture(t: TextureSpec, rng: np.random.Generator) -> tuple[str, np.ndarray, np.ndarray, float]:
+    kind = t.kinds[int(rng.integers(len(t.kinds)))]
+    return kind, t.color1.sample(rng), t.color2.sample(rng), float(t.scale.sample(rng)[0])
+
+
+def _sample_lights(lt: LightingSpec, rng: np.random.Generator) -> dict[str, Any]:
+    """The lights' fields of :class:`Sampled`: how many are on, every light's offsets, the
+    colours and the headlight."""
+    lights_on = int(rng.integers(lt.count[0], lt.count[1] + 1))
+    light_pos = np.stack([lt.pos_offset.sample(rng) for _ in range(MAX_LIGHTS)])
+    light_dir = np.stack([lt.dir_offset.sample(rng) for _ in range(MAX_LIGHTS)])
+    diffuse, ambient, specular = lt.diffuse.sample(rng), lt.ambient.sample(rng), lt.specular.sample(rng)
+    headlight = (float(lt.headlight_ambient.sample(rng)[0]), float(lt.headlight_diffuse.sample(rng)[0]))
+    return {
+        "lights_on": lights_on,
+        "light_pos_offset": light_pos,
+        "light_dir_offset": light_dir,
+        "light_diffuse": diffuse,
+        "light_ambient": ambient,
+        "light_specular": specular,
+        "headlight": headlight,
+    }
+
+
+def _sample_distractors(
+    ds: DistractorSpec, rng: np.random.Generator, target_xy: np.ndarray
+) -> list[tuple[str, float, np.ndarray, np.ndarray]]:
+    """The episode's distractors: all :data:`MAX_DISTRACTORS` are drawn (so the count does
+    not shift later draws), the first ``count`` kept, each placed away from the target."""
     n_distractors = int(rng.integers(ds.count[0], ds.count[1] + 1))
     distractors = []
     for _ in range(MAX_DISTRACTORS):
@@ -557,32 +597,4 @@ def sample(spec: AppearanceSpec, rng: np.random.Generator, target_xy: np.ndarray
             if np.linalg.norm(xy - target_xy) >= ds.clearance + size:
                 break
         distractors.append((shape, size, xy, color))
-    effects = {
-        f.name: float(getattr(spec.effects, f.name).sample(rng)[0]) for f in dataclasses.fields(spec.effects)
-    }
-    texture_seed, noise_seed = (int(s) for s in rng.integers(2**63, size=2))
-    # Drawn last and only for a chance strictly between 0 and 1, so that specs without one
-    # sample exactly the episodes they sampled before the field existed.
-    shadows = spec.needs_shadows()
-    if shadows and lt.shadow_chance < 1:
-        shadows = bool(rng.random() < lt.shadow_chance)
-    return Sampled(
-        colors=colors,
-        textures=textures,
-        materials=materials,
-        lights_on=lights_on,
-        light_pos_offset=light_pos,
-        light_dir_offset=light_dir,
-        light_diffuse=diffuse,
-        light_ambient=ambient,
-        light_specular=specular,
-        headlight=headlight,
-        shadows=shadows,
-        camera_pos_offset=cam_pos,
-        camera_rot_offset=cam_rot,
-        camera_fovy=fovy,
-        distractors=distractors[:n_distractors],
-        effects=effects,
-        texture_seed=texture_seed,
-        noise_seed=noise_seed,
-    )
+    return distractors[:n_distractors]
