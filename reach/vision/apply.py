@@ -86,9 +86,9 @@ def apply(handles: ModelHandles, a: Sampled, patterned: frozenset[str] = frozens
 
     ``patterned``: texture slots whose spec can draw a pattern. In those a plain colour is
     drawn as a one-colour texture; only a slot that is always plain unbinds its texture
-    (``mat_texid`` -1, 1.5x faster to render). Unbinding after a patterned episode left
-    MuJoCo's GL context drawing the material differently from a fresh context (7 of 14
-    resets, measured), so images depended on the episodes before.
+    (``mat_texid`` -1, faster to render). Unbinding after a patterned episode left MuJoCo's
+    GL context drawing the material differently from a fresh context in some resets, so
+    images depended on the episodes before.
     """
     m = handles.model
     for key, mat in handles.color_mat.items():
@@ -100,6 +100,25 @@ def apply(handles: ModelHandles, a: Sampled, patterned: frozenset[str] = frozens
     ):
         spec, shine, refl = a.materials[key]
         m.mat_specular[mats], m.mat_shininess[mats], m.mat_reflectance[mats] = spec, shine, refl
+    changed = _apply_textures(handles, a, patterned)
+    _apply_lights(handles, a)
+    cam = handles.camera
+    m.cam_pos[cam] = handles.cam_pos0 + a.camera_pos_offset
+    offset = np.zeros(4)
+    mujoco.mju_euler2Quat(offset, np.deg2rad(a.camera_rot_offset), "xyz")
+    mujoco.mju_mulQuat(m.cam_quat[cam], handles.cam_quat0, offset)
+    m.cam_fovy[cam] = a.camera_fovy
+    for i, geom in enumerate(handles.distractors):
+        if i >= len(a.distractors):
+            m.geom_group[geom] = HIDDEN_GROUP
+        else:
+            _place_distractor(m, geom, *a.distractors[i])
+    return changed
+
+
+def _apply_textures(handles: ModelHandles, a: Sampled, patterned: frozenset[str]) -> list[int]:
+    """The table's and background's textures (see :func:`apply`); the ids that changed."""
+    m = handles.model
     rng = np.random.default_rng(a.texture_seed)
     changed = []
     for key, tex in handles.textures.items():
@@ -116,6 +135,12 @@ def apply(handles: ModelHandles, a: Sampled, patterned: frozenset[str] = frozens
         if not np.array_equal(m.tex_data[adr : adr + pixels.size], pixels):
             m.tex_data[adr : adr + pixels.size] = pixels
             changed.append(tex)
+    return changed
+
+
+def _apply_lights(handles: ModelHandles, a: Sampled) -> None:
+    """The scene lights (the key light at full diffuse, the others at 0.55) and headlight."""
+    m = handles.model
     for i, light in enumerate(handles.lights):
         m.light_active[light] = i < a.lights_on
         m.light_pos[light] = handles.light_pos0[i] + a.light_pos_offset[i]
@@ -127,43 +152,37 @@ def apply(handles: ModelHandles, a: Sampled, patterned: frozenset[str] = frozens
         m.light_castshadow[light] = a.shadows
     m.vis.headlight.ambient[:] = a.headlight[0]
     m.vis.headlight.diffuse[:] = a.headlight[1]
-    cam = handles.camera
-    m.cam_pos[cam] = handles.cam_pos0 + a.camera_pos_offset
-    offset = np.zeros(4)
-    mujoco.mju_euler2Quat(offset, np.deg2rad(a.camera_rot_offset), "xyz")
-    mujoco.mju_mulQuat(m.cam_quat[cam], handles.cam_quat0, offset)
-    m.cam_fovy[cam] = a.camera_fovy
-    for i, geom in enumerate(handles.distractors):
-        if i >= len(a.distractors):
-            m.geom_group[geom] = HIDDEN_GROUP
-            continue
-        m.geom_group[geom] = SHOWN_GROUP
-        shape, size, xy, color = a.distractors[i]
-        half_h = _DISTRACTOR_TOP / 2
-        m.geom_type[geom] = _SHAPES[shape]
-        m.geom_quat[geom] = _UPRIGHT
-        if shape == "sphere":
-            r = min(size, half_h)
-            m.geom_size[geom] = (r, 0, 0)
-            m.geom_pos[geom] = (xy[0], xy[1], r)
-        elif shape in ("capsule", "ellipsoid"):
-            # Lying flat, turned by the bearing of its spot (no extra draw: the episodes of
-            # specs without these shapes stay as they were).
-            r = min(size, half_h)
-            if shape == "capsule":
-                m.geom_size[geom] = (r, max(size - r, 1e-3), 0)
-                lie = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])  # axis along x
-            else:
-                m.geom_size[geom] = (size, 0.6 * size, r)
-                lie = _UPRIGHT
-            turn = np.zeros(4)
-            mujoco.mju_axisAngle2Quat(turn, np.array([0.0, 0.0, 1.0]), float(np.arctan2(xy[1], xy[0])))
-            mujoco.mju_mulQuat(m.geom_quat[geom], turn, lie)
-            m.geom_pos[geom] = (xy[0], xy[1], r)
+
+
+def _place_distractor(
+    m: mujoco.MjModel, geom: int, shape: str, size: float, xy: np.ndarray, color: np.ndarray
+) -> None:
+    """Show one distractor geom as ``shape`` of ``size`` at ``xy`` on the table."""
+    m.geom_group[geom] = SHOWN_GROUP
+    half_h = _DISTRACTOR_TOP / 2
+    m.geom_type[geom] = _SHAPES[shape]
+    m.geom_quat[geom] = _UPRIGHT
+    if shape == "sphere":
+        r = min(size, half_h)
+        m.geom_size[geom] = (r, 0, 0)
+        m.geom_pos[geom] = (xy[0], xy[1], r)
+    elif shape in ("capsule", "ellipsoid"):
+        # Lying flat, turned by the bearing of its spot (no extra draw: the episodes of
+        # specs without these shapes stay as they were).
+        r = min(size, half_h)
+        if shape == "capsule":
+            m.geom_size[geom] = (r, max(size - r, 1e-3), 0)
+            lie = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])  # axis along x
         else:
-            m.geom_size[geom] = (size, size, half_h) if shape == "box" else (size, half_h, 0)
-            m.geom_pos[geom] = (xy[0], xy[1], half_h)
-        m.geom_rgba[geom] = (*color, 1.0)
-        m.geom_matid[geom] = -1
-        m.geom_rbound[geom] = 2 * max(size, half_h)
-    return changed
+            m.geom_size[geom] = (size, 0.6 * size, r)
+            lie = _UPRIGHT
+        turn = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(turn, np.array([0.0, 0.0, 1.0]), float(np.arctan2(xy[1], xy[0])))
+        mujoco.mju_mulQuat(m.geom_quat[geom], turn, lie)
+        m.geom_pos[geom] = (xy[0], xy[1], r)
+    else:
+        m.geom_size[geom] = (size, size, half_h) if shape == "box" else (size, half_h, 0)
+        m.geom_pos[geom] = (xy[0], xy[1], half_h)
+    m.geom_rgba[geom] = (*color, 1.0)
+    m.geom_matid[geom] = -1
+    m.geom_rbound[geom] = 2 * max(size, half_h)
