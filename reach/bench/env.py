@@ -242,33 +242,9 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
     samples: dict[tuple[int, str], list[float]] = {}
     for size, name in progress_bar(plan, desc="bench env", unit="run"):
         samples.setdefault((size, name), []).append(subjects[name](cfg, size))
-    per_size: dict[str, dict[str, float]] = {}
-    for size in cfg.sizes:
-        rounds = {name: v for (s, name), v in samples.items() if s == size}
-        med = median_of_rounds(rounds)
-        ratios = {
-            "synthetic / MuJoCo render": med["render only: synthetic, same scene"]
-            / med["render only: MuJoCo, sim scene"]
-        }
-        ratio_rounds: dict[str, list[float]] = {}
-        for name, value in med.items():
-            if name == "reach" or name.startswith("render only"):
-                continue
-            if name.startswith("reach "):  # vector envs of our env: speed-up over one env
-                ratios[f"{name} / one env"] = value / med["reach"]
-                # Each round against the one env of the same round: the spread the medians
-                # hide on a noisy machine.
-                ratio_rounds[f"{name} / one env"] = [
-                    v / one for v, one in zip(rounds[name], rounds["reach"], strict=True)
-                ]
-            else:  # peers: how many times faster ours is
-                ratios[f"reach / {name}"] = med["reach"] / value
-        per_size[str(size)] = {
-            "steps_per_s": med,
-            "ratios": ratios,
-            "rounds_steps_per_s": rounds,
-            "ratio_rounds": ratio_rounds,
-        }
+    per_size = {
+        str(size): _size_block({n: v for (s, n), v in samples.items() if s == size}) for size in cfg.sizes
+    }
     result = {
         "benchmark": "env",
         "config": asdict(cfg),
@@ -280,6 +256,30 @@ def run(cfg: BenchEnvConfig) -> dict[str, object]:
     if cfg.json_out is not None:
         atomic_write_json(cfg.json_out, json.loads(json.dumps(result, default=str)))
     return result
+
+
+def _size_block(rounds: dict[str, list[float]]) -> dict[str, object]:
+    """One image size's figures: each subject's median over rounds, the ratios (vector envs
+    over one env, ours over each peer, synthetic over MuJoCo rendering) and the rounds."""
+    med = median_of_rounds(rounds)
+    ratios = {
+        "synthetic / MuJoCo render": med["render only: synthetic, same scene"]
+        / med["render only: MuJoCo, sim scene"]
+    }
+    ratio_rounds: dict[str, list[float]] = {}
+    for name, value in med.items():
+        if name == "reach" or name.startswith("render only"):
+            continue
+        if name.startswith("reach "):  # vector envs of our env: speed-up over one env
+            ratios[f"{name} / one env"] = value / med["reach"]
+            # Each round against the one env of the same round: the spread the medians
+            # hide on a noisy machine.
+            ratio_rounds[f"{name} / one env"] = [
+                v / one for v, one in zip(rounds[name], rounds["reach"], strict=True)
+            ]
+        else:  # peers: how many times faster ours is
+            ratios[f"reach / {name}"] = med["reach"] / value
+    return {"steps_per_s": med, "ratios": ratios, "rounds_steps_per_s": rounds, "ratio_rounds": ratio_rounds}
 
 
 def _print(result: dict[str, object]) -> None:

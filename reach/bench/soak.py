@@ -18,6 +18,7 @@ import threading
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,21 +108,11 @@ def summarise(samples: list[dict[str, float]], fill_step: int) -> dict[str, obje
     return summary
 
 
-def run(cfg: BenchSoakConfig) -> dict[str, object]:
-    """Start the run, sample it until it ends, print and write the summary."""
-    if cfg.agent not in ("dqn", "ddpg"):
-        raise ValueError(f"--agent must be dqn or ddpg, not {cfg.agent!r}")
-    if min(cfg.steps, cfg.seconds, cfg.buffer_size, cfg.num_envs) < 1 or not cfg.sample_every > 0:
-        raise ValueError("steps, seconds, buffer_size and sample_every must be positive")
-    if cfg.json_out is not None and not cfg.json_out.parent.is_dir():
-        raise FileNotFoundError(f"--json-out: folder {cfg.json_out.parent} does not exist")
-    cmd = [
-        sys.executable, "-m", "reach.cli", "train", "--out", str(cfg.out),
-        "--steps", str(cfg.steps), "--time-limit", str(cfg.seconds),
-        "--agent", cfg.agent, f"--{cfg.agent}.buffer-size", str(cfg.buffer_size),
-        "--num-envs", str(cfg.num_envs),
-    ]  # fmt: skip
-    env = {**os.environ, "REACH_PROGRESS_INTERVAL": str(cfg.sample_every / 2)}
+def _sample_run(cmd: list[str], every: float) -> list[dict[str, float]]:
+    """Run ``cmd`` (a ``reach train``), sampling its step (read from its progress lines) and
+    the resident memory of its process tree every ``every`` seconds until it ends; refused
+    with its last lines when it fails."""
+    env = {**os.environ, "REACH_PROGRESS_INTERVAL": str(every / 2)}
     start = time.monotonic()
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=env)
     step = [0]
@@ -145,10 +136,43 @@ def run(cfg: BenchSoakConfig) -> dict[str, object]:
         last = samples[-1]
         print(f"  {last['t']:8.0f} s  step {last['step']:>9,}  rss {last['rss_mb']:8.1f} MB", flush=True)
         with contextlib.suppress(subprocess.TimeoutExpired):
-            proc.wait(timeout=cfg.sample_every)
+            proc.wait(timeout=every)
     reader.join(timeout=5)
     if proc.returncode != 0:
         raise ValueError(f"the soak run exited {proc.returncode}: {' | '.join(tail[-3:])}")
+    return samples
+
+
+def _print_summary(result: dict[str, Any], buffer_size: int) -> None:
+    m, summary = result["machine"], result["summary"]
+    print(f"\nreach bench soak | {m['cores']} cores, {m['cpu']}, {m['date']}")
+    steps, seconds, peak = summary["last_step"], summary["elapsed_s"], summary["peak_rss_mb"]
+    print(f"  {steps:,} env steps in {seconds:.0f} s, peak {peak:.0f} MB")
+    if "growth_mb_per_hour_after_fill" in summary:
+        print(
+            f"  after the replay filled (step {buffer_size:,}): {summary['rss_at_fill_mb']:.0f} MB -> "
+            f"{summary['rss_end_mb']:.0f} MB over {summary['hours_after_fill']:.2f} h, "
+            f"fitted growth {summary['growth_mb_per_hour_after_fill']:+.1f} MB/h"
+        )
+    if summary.get("steps_per_s_by_quarter"):
+        print("  steps/s by quarter: " + ", ".join(f"{r:.0f}" for r in summary["steps_per_s_by_quarter"]))
+
+
+def run(cfg: BenchSoakConfig) -> dict[str, object]:
+    """Start the run, sample it until it ends, print and write the summary."""
+    if cfg.agent not in ("dqn", "ddpg"):
+        raise ValueError(f"--agent must be dqn or ddpg, not {cfg.agent!r}")
+    if min(cfg.steps, cfg.seconds, cfg.buffer_size, cfg.num_envs) < 1 or not cfg.sample_every > 0:
+        raise ValueError("steps, seconds, buffer_size and sample_every must be positive")
+    if cfg.json_out is not None and not cfg.json_out.parent.is_dir():
+        raise FileNotFoundError(f"--json-out: folder {cfg.json_out.parent} does not exist")
+    cmd = [
+        sys.executable, "-m", "reach.cli", "train", "--out", str(cfg.out),
+        "--steps", str(cfg.steps), "--time-limit", str(cfg.seconds),
+        "--agent", cfg.agent, f"--{cfg.agent}.buffer-size", str(cfg.buffer_size),
+        "--num-envs", str(cfg.num_envs),
+    ]  # fmt: skip
+    samples = _sample_run(cmd, cfg.sample_every)
     summary = summarise(samples, cfg.buffer_size)
     result = {
         "benchmark": "soak",
@@ -158,18 +182,7 @@ def run(cfg: BenchSoakConfig) -> dict[str, object]:
         "summary": summary,
         "samples": samples,
     }
-    m = result["machine"]
-    print(f"\nreach bench soak | {m['cores']} cores, {m['cpu']}, {m['date']}")
-    steps, seconds, peak = summary["last_step"], summary["elapsed_s"], summary["peak_rss_mb"]
-    print(f"  {steps:,} env steps in {seconds:.0f} s, peak {peak:.0f} MB")
-    if "growth_mb_per_hour_after_fill" in summary:
-        print(
-            f"  after the replay filled (step {cfg.buffer_size:,}): {summary['rss_at_fill_mb']:.0f} MB -> "
-            f"{summary['rss_end_mb']:.0f} MB over {summary['hours_after_fill']:.2f} h, "
-            f"fitted growth {summary['growth_mb_per_hour_after_fill']:+.1f} MB/h"
-        )
-    if summary.get("steps_per_s_by_quarter"):
-        print("  steps/s by quarter: " + ", ".join(f"{r:.0f}" for r in summary["steps_per_s_by_quarter"]))
+    _print_summary(result, cfg.buffer_size)
     if cfg.json_out:
         atomic_write_json(cfg.json_out, result)
     return result

@@ -61,15 +61,9 @@ class BenchSweepConfig:
     """Also write the figures to this JSON file."""
 
 
-def run(cfg: BenchSweepConfig) -> dict[str, object]:
-    """Time the three, interleaved over rounds, and print the median ratios."""
-    if min(cfg.steps, cfg.episodes, cfg.workers, cfg.rounds) < 1:
-        raise ValueError("steps, episodes, workers and rounds must be at least 1")
-    names = (
-        ["sequential", "sequential_same_resources", "sweep"]
-        if cfg.same_resources
-        else ["sequential", "sweep"]
-    )
+def _time_rounds(cfg: BenchSweepConfig, names: list[str]) -> tuple[dict[str, list[float]], int]:
+    """Seconds of each way of running the grid in every round (interleaved, so the machine's
+    drift reaches all alike), and the number of trials."""
     times: dict[str, list[float]] = {name: [] for name in names}
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -77,9 +71,8 @@ def run(cfg: BenchSweepConfig) -> dict[str, object]:
         sweep_file.write_text(GRID_TOML.format(task=cfg.task, steps=cfg.steps, episodes=cfg.episodes))
         spec = load_sweep(sweep_file)
         grid = trials(spec)
-        cores = machine_cores()
         specs = {
-            "sequential": dataclasses.replace(spec, resources=Resources(cpus=float(cores))),
+            "sequential": dataclasses.replace(spec, resources=Resources(cpus=float(machine_cores()))),
             "sequential_same_resources": spec,
         }
         for r in range(cfg.rounds):
@@ -95,13 +88,26 @@ def run(cfg: BenchSweepConfig) -> dict[str, object]:
             print(
                 f"  round {r + 1}: " + ", ".join(f"{k} {v[-1]:.1f} s" for k, v in times.items()), flush=True
             )
+    return times, len(grid)
+
+
+def run(cfg: BenchSweepConfig) -> dict[str, object]:
+    """Time the three, interleaved over rounds, and print the median ratios."""
+    if min(cfg.steps, cfg.episodes, cfg.workers, cfg.rounds) < 1:
+        raise ValueError("steps, episodes, workers and rounds must be at least 1")
+    names = (
+        ["sequential", "sequential_same_resources", "sweep"]
+        if cfg.same_resources
+        else ["sequential", "sweep"]
+    )
+    times, n_trials = _time_rounds(cfg, names)
     ratio = {name: [w / q for w, q in zip(times["sweep"], times[name], strict=True)] for name in names[:-1]}
     med = median_of_rounds(times)
     result = {
         "benchmark": "sweep",
         "config": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(cfg).items()},
         "machine": machine(),
-        "trials": len(grid),
+        "trials": n_trials,
         "rounds_s": times,
         **{f"{name}_s": med[name] for name in names},
         "ratio": statistics.median(ratio["sequential"]),
@@ -111,9 +117,9 @@ def run(cfg: BenchSweepConfig) -> dict[str, object]:
         result["ratio_same_resources"] = statistics.median(ratio["sequential_same_resources"])
     m = result["machine"]
     print(f"\nreach bench sweep | {m['cores']} cores, {m['cpu']}, {m['date']}")
-    print(f"  {len(grid)} trials of {cfg.steps} steps + {cfg.episodes} eval episodes (DQN, {cfg.task})")
+    print(f"  {n_trials} trials of {cfg.steps} steps + {cfg.episodes} eval episodes (DQN, {cfg.task})")
     print(f"  medians of {cfg.rounds} interleaved round(s):")
-    print(f"  one after another ({cores} torch threads each):    {med['sequential']:7.1f} s")
+    print(f"  one after another ({machine_cores()} torch threads each):    {med['sequential']:7.1f} s")
     if cfg.same_resources:
         print(f"  one after another (1 CPU each, as in the sweep): {med['sequential_same_resources']:7.1f} s")
     print(f"  local Ray sweep, {cfg.workers} workers:               {med['sweep']:7.1f} s")
