@@ -52,30 +52,73 @@ class RenderedEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     _renderer: Renderer
+    OVERRIDES: tuple[str, ...] = ()
+    """The task-config fields a caller may override by keyword."""
+    CONFIG: type
+    """The task-config class of the env's tasks."""
+    KIND: str
+    """Those tasks in words (for the refusal of another task)."""
+    DEFAULTS: dict[str, str] = {}
+    """The env's default ``task`` and ``action_mode``."""
+
+    def __init__(
+        self,
+        task: str | None = None,
+        obs_mode: str = "pixels",
+        action_mode: str | None = None,
+        domain: str = "sim",
+        image_size: int = 64,
+        render_mode: str | None = None,
+        config: Any = None,
+        **overrides: Any,
+    ) -> None:
+        cfg = self._configure(
+            task or self.DEFAULTS["task"],
+            obs_mode,
+            action_mode or self.DEFAULTS["action_mode"],
+            domain,
+            image_size,
+            render_mode,
+            config,
+            overrides,
+        )
+        self._build(cfg, overrides)
+
+    def _build(self, cfg: Any, overrides: dict[str, Any]) -> None:
+        """Make the simulation, renderer and spaces of the checked config ``cfg``."""
+        raise NotImplementedError
 
     def _configure(
         self,
         task: str,
-        config_type: type,
-        kind: str,
         obs_mode: str,
         action_mode: str,
         domain: str,
         image_size: int,
         render_mode: str | None,
-        **preset_overrides: Any,
+        config: Any,
+        preset_overrides: dict[str, Any],
     ) -> Any:
-        """Check the arguments and return the task's config with the overrides applied."""
+        """Check the arguments and return the task's config (``config`` when given, else the
+        task's preset) with the keyword overrides applied (``None`` keeps a field)."""
         from reach.vision.domains import check_domain  # vision builds on sim, not the reverse
 
+        config_type = self.CONFIG
         spec = get_task(task)
         if not isinstance(spec.config, config_type):
-            raise ValueError(f"task {task!r} is not {kind}; use gymnasium.make({spec.gym_id!r})")
+            raise ValueError(f"task {task!r} is not {self.KIND}; use gymnasium.make({spec.gym_id!r})")
+        if config is not None and not isinstance(config, config_type):
+            raise ValueError(f"config: expected a {config_type.__name__}, got {type(config).__name__}")
+        unknown = sorted(set(preset_overrides) - set(self.OVERRIDES))
+        if unknown:
+            raise TypeError(
+                f"{type(self).__name__}: unknown option {unknown[0]!r}; valid: {', '.join(self.OVERRIDES)}"
+            )
         check_modes(obs_mode, action_mode, image_size)
         check_domain(domain)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        cfg = dataclasses.replace(spec.config, **overrides(**preset_overrides))
+        cfg = dataclasses.replace(config or spec.config, **overrides(**preset_overrides))
         cfg.validate()
         self.cfg = cfg
         self.task_name = task

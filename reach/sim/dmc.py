@@ -36,11 +36,13 @@ class DMCReacherEnv(RenderedEnv):
         domain: renderer and appearance.
         image_size: square image size in pixels.
         render_mode: ``None`` or ``rgb_array``.
-        reward, max_steps, action_repeat, terminate_on_success, success_bonus: override the
-            preset's :class:`reach.sim.task.DMCTaskConfig`. An ``action_repeat`` without a
-            ``max_steps`` keeps the preset's episode length in control steps (the suite's
-            1,000): ``max_steps = ceil(1000 / action_repeat)``, so returns compare with
-            published ones at any repeat (DrQ's PlaNet benchmark uses 4 for the reacher).
+        config: a whole :class:`reach.sim.task.DMCTaskConfig` in place of the task's preset.
+        reward, max_steps, action_repeat, terminate_on_success, success_bonus: keyword
+            overrides of the config's fields (:attr:`OVERRIDES`; ``None`` keeps one). An
+            ``action_repeat`` without a ``max_steps`` keeps the preset's episode length in
+            control steps (the suite's 1,000): ``max_steps = ceil(1000 / action_repeat)``,
+            so returns compare with published ones at any repeat (DrQ's PlaNet benchmark
+            uses 4 for the reacher).
 
     Success is the suite's own criterion: the finger within the target's radius plus the
     finger's. By default episodes run their full length as in the suite (``truncated`` at
@@ -49,38 +51,16 @@ class DMCReacherEnv(RenderedEnv):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(
-        self,
-        task: str = "dmc-reacher-easy",
-        obs_mode: str = "pixels",
-        action_mode: str = "continuous",
-        domain: str = "sim",
-        image_size: int = 64,
-        render_mode: str | None = None,
-        reward: str | None = None,
-        max_steps: int | None = None,
-        action_repeat: int | None = None,
-        terminate_on_success: bool | None = None,
-        success_bonus: float | None = None,
-    ) -> None:
-        cfg = self._configure(
-            task,
-            T.DMCTaskConfig,
-            "a dm_control task",
-            obs_mode,
-            action_mode,
-            domain,
-            image_size,
-            render_mode,
-            reward=reward,
-            max_steps=max_steps,
-            action_repeat=action_repeat,
-            terminate_on_success=terminate_on_success,
-            success_bonus=success_bonus,
-        )
-        if action_repeat is not None and max_steps is None:
+    OVERRIDES = ("reward", "max_steps", "action_repeat", "terminate_on_success", "success_bonus")
+
+    CONFIG = T.DMCTaskConfig
+    KIND = "a dm_control task"
+    DEFAULTS = {"task": "dmc-reacher-easy", "action_mode": "continuous"}
+
+    def _build(self, cfg: T.DMCTaskConfig, overrides: dict[str, Any]) -> None:
+        if overrides.get("action_repeat") is not None and overrides.get("max_steps") is None:
             # The preset's episode length in control steps (the suite's 1,000), at this repeat.
-            preset = get_task(task).config
+            preset = get_task(self.task_name).config
             control_steps = preset.max_steps * preset.action_repeat
             cfg = self.cfg = dataclasses.replace(cfg, max_steps=-(-control_steps // cfg.action_repeat))
         # The time limit is ours (max_steps), so the suite never ends an episode by itself.
@@ -90,11 +70,11 @@ class DMCReacherEnv(RenderedEnv):
         physics = self._env.physics
         self._physics = physics
         self._renderer = make_renderer(
-            domain,
+            self.domain,
             RenderTarget(physics.model.ptr, physics.data.ptr, self.image_size, self.image_size, "fixed"),
         )
-        self.action_space = spaces.Discrete(6) if action_mode == "discrete" else continuous_actions(2)
-        if obs_mode == "pixels":
+        self.action_space = spaces.Discrete(6) if self.action_mode == "discrete" else continuous_actions(2)
+        if self.obs_mode == "pixels":
             self.observation_space = pixel_space(self.image_size)
         else:
             inf = float(np.finfo(np.float32).max)

@@ -28,9 +28,10 @@ class ReachEnv(RenderedEnv):
         domain: renderer and appearance (see :mod:`reach.vision.domains`).
         image_size: observation height and width in pixels.
         render_mode: ``None`` or ``rgb_array`` (the camera image at ``image_size``).
+        config: a whole :class:`reach.sim.task.ArmTaskConfig` in place of the task's preset.
         reward, max_steps, joint_step, max_joint_change, success_radius, success_bonus,
-        step_cost, idle_penalty: override the preset's :class:`reach.sim.task.ArmTaskConfig`
-            field of that name.
+        step_cost, idle_penalty: keyword overrides of the config's field of that name
+            (:attr:`OVERRIDES`; ``None`` keeps it).
 
     Episodes end with ``terminated`` when the fingertip comes within ``success_radius``
     (0.07 m by default: the radius of the target disc)
@@ -40,44 +41,25 @@ class ReachEnv(RenderedEnv):
     goal, :func:`reach.vision.domains.nominal_target_color`) and ``step`` (0 after a reset).
     """
 
-    def __init__(
-        self,
-        task: str = "reach-3dof",
-        obs_mode: str = "pixels",
-        action_mode: str = "discrete",
-        domain: str = "sim",
-        image_size: int = 64,
-        render_mode: str | None = None,
-        reward: str | None = None,
-        max_steps: int | None = None,
-        joint_step: float | None = None,
-        max_joint_change: float | None = None,
-        success_radius: float | None = None,
-        success_bonus: float | None = None,
-        step_cost: float | None = None,
-        idle_penalty: float | None = None,
-    ) -> None:
-        cfg = self._configure(
-            task,
-            T.ArmTaskConfig,
-            "an arm task",
-            obs_mode,
-            action_mode,
-            domain,
-            image_size,
-            render_mode,
-            reward=reward,
-            max_steps=max_steps,
-            joint_step=joint_step,
-            max_joint_change=max_joint_change,
-            success_radius=success_radius,
-            success_bonus=success_bonus,
-            step_cost=step_cost,
-            idle_penalty=idle_penalty,
-        )
+    OVERRIDES = (
+        "reward",
+        "max_steps",
+        "joint_step",
+        "max_joint_change",
+        "success_radius",
+        "success_bonus",
+        "step_cost",
+        "idle_penalty",
+    )
+
+    CONFIG = T.ArmTaskConfig
+    KIND = "an arm task"
+    DEFAULTS = {"task": "reach-3dof", "action_mode": "discrete"}
+
+    def _build(self, cfg: T.ArmTaskConfig, overrides: dict[str, Any]) -> None:
         self.physics = ArmPhysics(build_model(cfg, self.image_size, self.image_size))
         self._renderer: Renderer = make_renderer(
-            domain,
+            self.domain,
             RenderTarget(
                 self.physics.model,
                 self.physics.data,
@@ -88,8 +70,10 @@ class ReachEnv(RenderedEnv):
             ),
         )
         n = cfg.n_joints
-        self.action_space = spaces.Discrete(3 * n) if action_mode == "discrete" else continuous_actions(n)
-        if obs_mode == "pixels":
+        self.action_space = (
+            spaces.Discrete(3 * n) if self.action_mode == "discrete" else continuous_actions(n)
+        )
+        if self.obs_mode == "pixels":
             self.observation_space = pixel_space(self.image_size)
         else:
             r = cfg.reach

@@ -396,3 +396,33 @@ def test_envs_rendered_before_a_fork_render_in_the_child() -> None:
         env.close()
     _FORKED.clear()
     assert result is True, result
+
+
+@pytest.mark.parametrize("task", ["reach-3dof", "dmc-reacher-easy"])
+def test_an_env_takes_a_whole_task_config_and_refuses_an_unknown_option(task: str) -> None:
+    import dataclasses
+
+    from reach.sim import get_task
+
+    preset = get_task(task).config
+    config = dataclasses.replace(preset, max_steps=7)
+    env = make_env(task, obs_mode="state", config=config)
+    try:
+        assert env.unwrapped.cfg.max_steps == 7
+        env.reset(seed=0)
+        steps = 0
+        while not any(env.step(env.action_space.sample())[2:4]):
+            steps += 1
+        assert steps + 1 == 7
+    finally:
+        env.close()
+    with pytest.raises(TypeError, match="unknown option 'max_step'; valid: "):
+        make_env(task, obs_mode="state", max_step=3)
+    with pytest.raises(ValueError, match="config: expected"):
+        make_env(
+            task,
+            obs_mode="state",
+            config=get_task(
+                "reach-2dof" if task.startswith("dmc") else task.replace("reach-3dof", "dmc-reacher-easy")
+            ).config,
+        )
