@@ -149,6 +149,9 @@ class DDPG:
         # The auxiliary localization head (``aux_weight``), built after every other module so
         # that a run without it initialises the same weights as before it existed.
         self.aux_dim, self.aux = 0, None
+        # What the training loop asks of an agent (as of DQN): one gradient step per update,
+        # no link labels, no supervised start.
+        self.gradient_steps, self.aux_links, self.pretrains = 1, False, False
         if cfg.aux_weight > 0:
             if not self.images:
                 raise ValueError(needs_images("ddpg"))

@@ -173,6 +173,13 @@ class DQN:
         if cfg.input_norm and not self.images:
             raise ValueError("dqn.input_norm: standardizes images; this env observes vectors")
         self.aux_dim = cfg.aux_dim(n_joints)
+        # What the training loop asks of an agent (DDPG answers the same three).
+        self.gradient_steps = cfg.gradient_steps
+        """Gradient steps per update."""
+        self.aux_links = cfg.aux_links
+        """Whether the auxiliary labels include the links' points."""
+        self.pretrains = cfg.pretrain_episodes > 0
+        """Whether a supervised start fits the auxiliary head before RL."""
         self.q = QNetwork(obs_space, self.n_actions, cfg, self.aux_dim).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         # The averaged weights that the greedy policy acts with (``ema_tau``), else the online net.

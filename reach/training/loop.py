@@ -20,7 +20,6 @@ import numpy as np
 import torch
 
 from reach.agents.aux import aux_labels
-from reach.agents.dqn import DQN
 from reach.agents.replay import ReplayBuffer
 from reach.agents.runtime import set_threads
 from reach.eval.rollout import greedy, rollout, success_summary
@@ -113,7 +112,7 @@ class Workspace:
             frame_stack=cfg.frame_stack,
         )
         self.labelled = self.replay.aux_dim > 0
-        self.links = self.labelled and isinstance(self.agent, DQN) and self.agent.cfg.aux_links
+        self.links = self.labelled and self.agent.aux_links
         self.rng = np.random.default_rng(cfg.seed)
         self.recent_success: deque[bool] = deque(maxlen=100)
         self.shown_eval: float | None = None  # the bar's last greedy success rate
@@ -132,7 +131,7 @@ class Workspace:
         """Run to the end of ``until``; returns the last evaluation."""
         cfg, run = self.cfg, self.run
         print(self.announcement())
-        if self.state is None and isinstance(self.agent, DQN) and self.agent.cfg.pretrain_episodes:
+        if self.state is None and self.agent.pretrains:
             pretrain(cfg, self.agent, run)
             self.save()  # a kill during RL resumes after the fit
         self.start_episodes()
@@ -284,7 +283,7 @@ class Workspace:
         start = self.resume_step if self.refill else 0
         warm = step - start >= acfg.learning_starts
         if warm and step >= self.next_update and self.replay.can_sample(acfg.batch_size):
-            grad_steps = getattr(acfg, "gradient_steps", 1)
+            grad_steps = self.agent.gradient_steps
             while self.next_update <= step:
                 for _ in range(grad_steps):
                     metrics = self.agent.update(self.replay.sample(acfg.batch_size, self.rng))
