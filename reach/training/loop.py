@@ -12,7 +12,7 @@ import json
 import signal
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import cv2
@@ -78,6 +78,39 @@ def evaluate(
         env.close()
 
 
+@dataclass
+class LoopState:
+    """The loop's own state between steps, what ``--exact-resume`` restores besides the
+    replay memory, the envs and the agent: which envs reset at the next step, each env's
+    running return, the last 100 episodes' successes, the step of the next update, and the
+    generator of the replay's minibatches."""
+
+    rng: np.random.Generator
+    autoreset: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
+    ep_return: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    recent_success: deque[bool] = field(default_factory=lambda: deque(maxlen=100))
+    next_update: int = 0
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-able form (the keys exact-resume checkpoints have always held)."""
+        return {
+            "autoreset": self.autoreset.tolist(),
+            "ep_return": self.ep_return.tolist(),
+            "recent_success": list(self.recent_success),
+            "next_update": self.next_update,
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` output."""
+        self.rng.bit_generator.state = state["rng"]
+        self.autoreset = np.array(state["autoreset"], dtype=np.bool_)
+        self.ep_return = np.array(state["ep_return"], dtype=np.float64)
+        self.recent_success.clear()
+        self.recent_success.extend(state["recent_success"])
+        self.next_update = int(state["next_update"])
+
+
 class Workspace:
     """One run of ``reach train`` for an RL agent: envs, agent, replay memory and counters."""
 
@@ -113,8 +146,7 @@ class Workspace:
         )
         self.labelled = self.replay.aux_dim > 0
         self.links = self.labelled and self.agent.aux_links
-        self.rng = np.random.default_rng(cfg.seed)
-        self.recent_success: deque[bool] = deque(maxlen=100)
+        self.loop = LoopState(rng=np.random.default_rng(cfg.seed))
         self.shown_eval: float | None = None  # the bar's last greedy success rate
         self.last: dict[str, Any] = {}
         self.sps, self.paused = 0.0, 0.0
@@ -210,12 +242,12 @@ class Workspace:
                 task, cfg.action_mode, cfg.demo_fraction, cfg.num_envs, cfg.seed, self.step
             )
             self.demos.observe(reset_info)
-        self.autoreset = np.zeros(cfg.num_envs, dtype=np.bool_)
-        self.ep_return = np.zeros(cfg.num_envs)
+        self.loop.autoreset = np.zeros(cfg.num_envs, dtype=np.bool_)
+        self.loop.ep_return = np.zeros(cfg.num_envs)
         if self.state is not None:  # the bar goes on from the episodes and evaluation logged so far
             history, self.shown_eval = self.run.progress_history()
-            self.recent_success.extend(history)
-        self.next_update = self.step + self.acfg.train_freq
+            self.loop.recent_success.extend(history)
+        self.loop.next_update = self.step + self.acfg.train_freq
         self.resume_step = self.step
         self.refill = self.state is not None and self.exact is None  # resumed without its replay
         if self.exact is None:
@@ -226,13 +258,8 @@ class Workspace:
         if self.labelled:
             self.obs_aux = exact["loop/obs_aux"]
         self.replay.load_state_arrays(exact)
-        self.rng.bit_generator.state = loop["rng"]
+        self.loop.load_state_dict(loop)
         torch.set_rng_state(torch.from_numpy(exact["loop/torch_rng"]))
-        self.autoreset = np.array(loop["autoreset"], dtype=np.bool_)
-        self.ep_return = np.array(loop["ep_return"], dtype=np.float64)
-        self.recent_success.clear()
-        self.recent_success.extend(loop["recent_success"])
-        self.next_update = int(loop["next_update"])
         if self.demos is not None and "demos" in loop:
             self.demos.load(loop["demos"], exact["loop/demo_states"])
 
@@ -252,13 +279,13 @@ class Workspace:
             next_obs, reward, terminated, truncated, info = envs.step_wait()
         else:
             next_obs, reward, terminated, truncated, info = envs.step(actions)
-        valid = ~self.autoreset
+        valid = ~self.loop.autoreset
         next_aux = aux_labels(info, self.links) if self.labelled else None
         ends = terminated, truncated, valid
         self.replay.add(
             self.obs[self.newest], actions, reward, next_obs[self.newest], *ends, self.obs_aux, next_aux
         )
-        self.ep_return += np.where(valid, reward, 0.0)
+        self.loop.ep_return += np.where(valid, reward, 0.0)
         for e in np.flatnonzero(valid & (terminated | truncated)):
             self.log_episode(info, int(e))
         if self.demos is not None:
@@ -273,7 +300,7 @@ class Workspace:
             ok, png = cv2.imencode(".png", cv2.cvtColor(self.obs[0][..., -3:], cv2.COLOR_RGB2BGR))
             if ok:
                 self.run.write_sample(self.step, png.tobytes())
-        self.autoreset = terminated | truncated
+        self.loop.autoreset = terminated | truncated
         self.obs, self.obs_aux = next_obs, next_aux
         self.step += cfg.num_envs
 
@@ -282,34 +309,34 @@ class Workspace:
         acfg, step = self.acfg, self.step
         start = self.resume_step if self.refill else 0
         warm = step - start >= acfg.learning_starts
-        if warm and step >= self.next_update and self.replay.can_sample(acfg.batch_size):
+        if warm and step >= self.loop.next_update and self.replay.can_sample(acfg.batch_size):
             grad_steps = self.agent.gradient_steps
-            while self.next_update <= step:
+            while self.loop.next_update <= step:
                 for _ in range(grad_steps):
-                    metrics = self.agent.update(self.replay.sample(acfg.batch_size, self.rng))
-                self.next_update += acfg.train_freq
+                    metrics = self.agent.update(self.replay.sample(acfg.batch_size, self.loop.rng))
+                self.loop.next_update += acfg.train_freq
             if self.agent.updates == grad_steps or self.agent.updates % 100 == 0:
                 self.run.log(
                     {"step": step + self.cfg.num_envs, **{f"loss/{k}": v for k, v in metrics.items()}}
                 )
-        elif step >= self.next_update:
-            self.next_update = step + acfg.train_freq
+        elif step >= self.loop.next_update:
+            self.loop.next_update = step + acfg.train_freq
 
     def log_episode(self, info: dict[str, Any], e: int) -> None:
         """Count and log env ``e``'s finished episode."""
         self.episodes += 1
         record = {
             "step": self.step + self.cfg.num_envs,  # env steps done when it ended
-            "train/episode_return": float(self.ep_return[e]),
+            "train/episode_return": float(self.loop.ep_return[e]),
             "train/success": bool(info["success"][e]),
             "train/final_distance": float(info["distance"][e]),
         }
         if self.demos is not None and self.demos.active[e]:
             record["train/demo"] = True  # the planner's episode: left out of the agent's success
         else:
-            self.recent_success.append(bool(info["success"][e]))
+            self.loop.recent_success.append(bool(info["success"][e]))
         self.run.log(record)
-        self.ep_return[e] = 0.0
+        self.loop.ep_return[e] = 0.0
 
     def timed(self, work: Any) -> None:
         """Run ``work`` with its time left out of the training speed."""
@@ -343,13 +370,7 @@ class Workspace:
         }
         extra = None
         if cfg.exact_resume and hasattr(self, "obs"):
-            loop = {
-                "autoreset": self.autoreset.tolist(),
-                "ep_return": self.ep_return.tolist(),
-                "recent_success": list(self.recent_success),
-                "next_update": self.next_update,
-                "rng": self.rng.bit_generator.state,
-            }
+            loop = self.loop.state_dict()
             if self.demos is not None:
                 loop["demos"] = self.demos.state()
             extra = exact_state(self.replay, self.envs, self.obs, loop)
@@ -361,7 +382,7 @@ class Workspace:
 
     def progress(self) -> dict[str, Any]:
         """The progress bar's figures: episodes, success of the last 100, last evaluation."""
-        recent = f"{np.mean(self.recent_success):.0%}" if self.recent_success else "-"
+        recent = f"{np.mean(self.loop.recent_success):.0%}" if self.loop.recent_success else "-"
         shown = "-" if self.shown_eval is None else f"{self.shown_eval:.0%}"
         return {"episodes": self.episodes, "success_100": recent, "eval": shown}
 

@@ -719,3 +719,20 @@ def test_a_version_2_run_with_a_removed_switch_evaluates_but_is_not_resumed(tmp_
     obs, _ = env.reset(seed=0)
     assert agent.act(obs[None], eval_mode=True).shape == (1,)
     env.close()
+
+
+def test_loop_state_round_trips_through_json() -> None:
+    from reach.training.loop import LoopState
+
+    state = LoopState(
+        rng=np.random.default_rng(3), autoreset=np.array([True, False]), ep_return=np.array([1.5, -2.0])
+    )
+    state.recent_success.extend([True, False, True])
+    state.next_update = 42
+    state.rng.random(5)
+    saved = json.loads(json.dumps(state.state_dict()))
+    other = LoopState(rng=np.random.default_rng(0))
+    other.load_state_dict(saved)
+    assert other.autoreset.tolist() == [True, False] and other.ep_return.tolist() == [1.5, -2.0]
+    assert list(other.recent_success) == [True, False, True] and other.next_update == 42
+    assert other.rng.random() == state.rng.random()  # the same stream from here on
