@@ -19,6 +19,7 @@ _gl.configure()
 _gl.import_mujoco()
 
 from reach.sim import register_envs  # noqa: E402  (must follow the GL choice)
+from reach.vision import domains as _domains  # noqa: E402, F401  (installs the envs' domains)
 
 register_envs()
 

@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from reach.sim.registry import get_task, refuse_unknown
-from reach.sim.render import Renderer
+from reach.sim.render import Renderer, domains
 from reach.sim.task import ACTION_MODES, OBS_MODES
 
 
@@ -101,8 +101,6 @@ class RenderedEnv(gym.Env):
     ) -> Any:
         """Check the arguments and return the task's config (``config`` when given, else the
         task's preset) with the keyword overrides applied (``None`` keeps a field)."""
-        from reach.vision.domains import check_domain  # vision builds on sim, not the reverse
-
         config_type = self.CONFIG
         spec = get_task(task)
         if not isinstance(spec.config, config_type):
@@ -115,7 +113,7 @@ class RenderedEnv(gym.Env):
                 f"{type(self).__name__}: unknown option {unknown[0]!r}; valid: {', '.join(self.OVERRIDES)}"
             )
         check_modes(obs_mode, action_mode, image_size)
-        check_domain(domain)
+        domains().check(domain)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         cfg = dataclasses.replace(config or spec.config, **overrides(**preset_overrides))

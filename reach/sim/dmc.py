@@ -18,7 +18,7 @@ from gymnasium import spaces
 from reach.sim import task as T
 from reach.sim.common import RenderedEnv, bounded_space, continuous_actions, pixel_space
 from reach.sim.registry import get_task
-from reach.vision.domains import RenderTarget, make_renderer
+from reach.sim.render import RenderTarget, domains
 
 _REACH = 0.25  # the suite arm's links sum to 0.22 m; positions stay inside this bound
 
@@ -69,7 +69,7 @@ class DMCReacherEnv(RenderedEnv):
         )
         physics = self._env.physics
         self._physics = physics
-        self._renderer = make_renderer(
+        self._renderer = domains().renderer(
             self.domain,
             RenderTarget(physics.model.ptr, physics.data.ptr, self.image_size, self.image_size, "fixed"),
         )

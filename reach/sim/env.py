@@ -11,8 +11,7 @@ from reach.sim import task as T
 from reach.sim.common import RenderedEnv, bounded_space, continuous_actions, pixel_space
 from reach.sim.model import CAMERA, build_model
 from reach.sim.physics import ArmPhysics
-from reach.sim.render import Renderer
-from reach.vision.domains import RenderTarget, make_renderer, nominal_target_color
+from reach.sim.render import Renderer, RenderTarget, domains
 
 
 class ReachEnv(RenderedEnv):
@@ -58,7 +57,7 @@ class ReachEnv(RenderedEnv):
 
     def _build(self, cfg: T.ArmTaskConfig, overrides: dict[str, Any]) -> None:
         self.physics = ArmPhysics(build_model(cfg, self.image_size, self.image_size))
-        self._renderer: Renderer = make_renderer(
+        self._renderer: Renderer = domains().renderer(
             self.domain,
             RenderTarget(
                 self.physics.model,
@@ -140,6 +139,6 @@ class ReachEnv(RenderedEnv):
             "joint_angles": self.physics.joint_angles(),
             "fingertip": self.physics.fingertip_xy(),
             "target": self.physics.target_xy(),
-            "target_color": nominal_target_color(self._renderer),
+            "target_color": domains().target_color(self._renderer),
             "step": self._steps,
         }

@@ -1,7 +1,8 @@
 """Offscreen rendering: renderer objects that turn the current physics state into an image.
 
-A renderer is chosen by domain (:mod:`reach.vision.domains`), never by flags inside the
-task. The MuJoCo renderer creates its GL context lazily, on the first render, in the
+A renderer is chosen by domain, never by flags inside the task: the vision package
+resolves a domain name (:func:`provide_domains`, :mod:`reach.vision.domains`). The MuJoCo
+renderer creates its GL context lazily, on the first render, in the
 process that renders: an env built in a parent and used in a forked or spawned worker
 never carries a GL context across, and a pickled renderer drops its context.
 """
@@ -13,7 +14,7 @@ import os
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import mujoco
 import numpy as np
@@ -33,6 +34,49 @@ class Renderer(Protocol):
 
     def close(self) -> None:
         """Free GL or other resources; rendering again recreates them."""
+
+
+@dataclass(frozen=True)
+class RenderTarget:
+    """What a domain's renderer draws: a compiled scene, its live state and, for the arm
+    tasks, the arm's queries (an :class:`reach.sim.physics.ArmPhysics`; ``None`` for the
+    dm_control tasks)."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    width: int
+    height: int
+    camera: str = "fixed"
+    physics: Any = None
+
+
+@dataclass(frozen=True)
+class Domains:
+    """How an env turns its ``domain`` name into a renderer. The layer above provides it
+    (:mod:`reach.vision.domains`, imported by ``import reach``), so the simulator imports
+    nothing of the vision package."""
+
+    check: Callable[[str], None]
+    """Refuse a domain that cannot be built, before any GL work."""
+    renderer: Callable[[str, RenderTarget], Renderer]
+    """The domain's renderer for a target."""
+    target_color: Callable[[Renderer], np.ndarray]
+    """The target's nominal colour in the renderer's current room."""
+
+
+_PROVIDED: list[Domains] = []
+
+
+def provide_domains(domains: Domains) -> None:
+    """Install the domain resolver (the vision package does, once, when imported)."""
+    _PROVIDED[:] = [domains]
+
+
+def domains() -> Domains:
+    """The installed domain resolver."""
+    if not _PROVIDED:
+        raise RuntimeError("no domains are installed: import reach (it installs reach.vision's)")
+    return _PROVIDED[0]
 
 
 @dataclass(frozen=True)

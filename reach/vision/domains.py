@@ -30,15 +30,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from reach.sim.physics import ArmPhysics
 from reach.sim.registry import UnknownNameError
-from reach.sim.render import MujocoRenderer, Renderer, RenderSettings
+from reach.sim.render import Domains, MujocoRenderer, Renderer, RenderSettings, RenderTarget, provide_domains
 from reach.vision.appearance import (
     AppearanceError,
     AppearanceSpec,
@@ -63,19 +61,6 @@ ROOM_GROUPS = {UNSEEN_GROUP: UNSEEN, VALIDATION_GROUP: VALIDATION}
 """Names that stand for every room of a fixed-room generator in a list of domains."""
 VIEW_TRIES = 100
 """Camera redraws of a ``keep_in_view`` spec before it falls back to the scene's camera."""
-
-
-@dataclass(frozen=True)
-class RenderTarget:
-    """What a domain's renderer draws: a compiled scene, its live state and, for the arm
-    tasks, the arm's queries (``None`` for dm_control tasks)."""
-
-    model: mujoco.MjModel
-    data: mujoco.MjData
-    width: int
-    height: int
-    camera: str = "fixed"
-    physics: ArmPhysics | None = None
 
 
 class DomainRenderer:
@@ -347,3 +332,6 @@ def make_renderer(name: str, target: RenderTarget) -> Renderer:
     if split_canonical(name) is not None or is_path(name):
         return DomainRenderer(target, appearance_of(name), name)
     return DOMAINS[name](target)
+
+
+provide_domains(Domains(check=check_domain, renderer=make_renderer, target_color=nominal_target_color))
