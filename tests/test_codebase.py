@@ -49,3 +49,62 @@ def test_no_code_or_comment_cites_an_issue_number() -> None:
         if ISSUE.search(line)
     ]
     assert cited == []
+
+
+UTILITIES = {"io", "cores", "lifetime", "progress", "recording", "pretrained", "__init__"}
+"""Modules any package may import."""
+LAYERS = (
+    ("sim",),
+    ("vision",),
+    ("agents",),
+    ("training", "eval"),
+    ("sweep", "demo", "bench", "classic", "cli"),
+)
+"""The packages of reach/, lowest first (docs/ARCHITECTURE.md, "Layers"): a package imports
+only its own floor and those below. training and eval share a floor while they still import
+each other."""
+
+
+def package_imports(path: Path) -> set[str]:
+    """The packages of reach that a file imports (at the top or inside a function)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        names = [node.module] if isinstance(node, ast.ImportFrom) and node.module else []
+        names += [a.name for a in node.names] if isinstance(node, ast.Import) else []
+        for name in names:
+            parts = name.split(".")
+            if parts[0] == "reach":
+                found.add(parts[1] if len(parts) > 1 else "__init__")
+    return found
+
+
+def floor(package: str) -> int | None:
+    return next((i for i, names in enumerate(LAYERS) if package in names), None)
+
+
+def climbs(root: Path) -> list[str]:
+    """``file -> package`` for every import of a package on a higher floor."""
+    bad = []
+    for path in sorted(root.rglob("*.py")):
+        parts = path.relative_to(root).parts
+        here = floor(parts[0].removesuffix(".py"))
+        for package in package_imports(path) - UTILITIES:
+            there = floor(package)
+            if here is not None and there is not None and there > here:
+                bad.append(f"{path.relative_to(root)} -> {package}")
+    return bad
+
+
+def test_every_package_of_reach_is_on_a_floor() -> None:
+    packages = {
+        p.name.removesuffix(".py") for p in (ROOT / "reach").iterdir() if p.suffix == ".py" or p.is_dir()
+    }
+    packages -= {"__pycache__"}
+    assert packages - UTILITIES - {name for names in LAYERS for name in names} == set()
+
+
+def test_no_import_climbs_a_floor(tmp_path: Path) -> None:
+    assert climbs(ROOT / "reach") == []
+    (tmp_path / "sim").mkdir()
+    (tmp_path / "sim" / "env.py").write_text("def f():\n    from reach.vision.domains import make_renderer\n")
+    assert climbs(tmp_path) == ["sim/env.py -> vision"]  # the check can fail
