@@ -24,10 +24,10 @@ import tyro
 
 from reach.agents.reinforce import Reinforce, ReinforceConfig
 from reach.agents.tabular import TABULAR, TabularAgent, TabularConfig
-from reach.eval.rollout import rollout
 from reach.io import atomic_write_bytes, atomic_write_json
 from reach.progress import progress_bar
 from reach.recording import recording
+from reach.runs.rollout import rollout
 from reach.sim.maze import LAYOUTS, MazeEnv
 
 Problem = Literal["maze", "cartpole", "mountaincar"]

@@ -25,11 +25,11 @@ from reach.eval.compare import CompareConfig
 from reach.eval.harness import EvalConfig
 from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
-from reach.eval.study import StudyConfig
 from reach.lifetime import RunStoppedError, WorkerError
 from reach.pretrained import PretrainedConfig
+from reach.runs.config import TrainConfig
+from reach.study import StudyConfig
 from reach.sweep import SweepConfig
-from reach.training.config import TrainConfig
 from reach.training.recipes import parse_recipe, recipes_help
 from reach.vision.frames import FramesConfig
 
@@ -84,7 +84,7 @@ RUNNERS: dict[type, str] = {
     RecordConfig: "reach.eval.record:record_run",
     ReportConfig: "reach.eval.report:write_report",
     CompareConfig: "reach.eval.compare:run",
-    StudyConfig: "reach.eval.study:run_study",
+    StudyConfig: "reach.study:run_study",
     SweepConfig: "reach.sweep:run_sweep",
     ClassicConfig: "reach.classic:run",
     PretrainedConfig: "reach.pretrained:run",

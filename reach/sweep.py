@@ -72,10 +72,10 @@ except ModuleNotFoundError:  # Python 3.10
 from reach.cores import machine_cores
 from reach.io import atomic_write_json
 from reach.progress import progress_bar
-from reach.training.config import AGENT_CONFIGS, TrainConfig
+from reach.runs.config import AGENT_CONFIGS, TrainConfig
+from reach.runs.rundir import RunDir
 from reach.training.loop import train
 from reach.training.resume import is_finished
-from reach.training.rundir import RunDir
 
 DEFAULT_RETRIES = 2
 """Retries of a crashed trial (Ray's ``max_retries``) unless the sweep file says otherwise."""

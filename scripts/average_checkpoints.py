@@ -19,8 +19,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from reach.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from reach.training.rundir import RunDir
+from reach.runs.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from reach.runs.rundir import RunDir
 
 # Per agent: the networks the greedy policy acts with, and the key of their averaged copy.
 GREEDY = {"dqn": (("q",), "q_ema"), "ddpg": (("encoder", "actor"), "policy_ema")}

@@ -83,10 +83,10 @@ def errors(predicted: torch.Tensor, labels: torch.Tensor) -> np.ndarray:
 def score_run(run: Path, checkpoint: Path | None, domain: str, episodes: int) -> None:
     """Print the held-out error of a run's auxiliary localization head."""
     from reach.eval.harness import load_run
-    from reach.eval.policy import load_agent
+    from reach.runs.config import EVAL_SEED_BASE, env_kwargs_from
+    from reach.runs.policy import load_agent
+    from reach.runs.rundir import RunDir
     from reach.sim import make_env
-    from reach.training.config import EVAL_SEED_BASE, env_kwargs_from
-    from reach.training.rundir import RunDir
 
     ck = checkpoint or RunDir(run).latest
     config, state = load_run(run, ck)  # refuses a folder that is not a run, or a bad config

@@ -31,11 +31,11 @@ import numpy as np
 
 import reach  # noqa: F401  (registers the envs)
 from reach.eval.harness import episode_seeds, load_run
-from reach.eval.policy import policy_for
-from reach.eval.rollout import rollout
+from reach.runs.config import env_kwargs_from
+from reach.runs.policy import policy_for
+from reach.runs.rollout import rollout
 from reach.sim import make_env
 from reach.sim import task as T
-from reach.training.config import env_kwargs_from
 
 
 def classify(actions: list[object], angles: list[np.ndarray]) -> str:

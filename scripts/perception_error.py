@@ -59,11 +59,11 @@ def main() -> None:
 
     from reach.agents.student import build_network
     from reach.agents.transfer import network_arguments
-    from reach.eval.policy import check_perception
     from reach.io import atomic_write_text
-    from reach.training.checkpoint import load_checkpoint, load_into
-    from reach.training.config import agent_config_from, env_kwargs_from, task_joints
-    from reach.training.rundir import RunDir
+    from reach.runs.checkpoint import load_checkpoint, load_into
+    from reach.runs.config import agent_config_from, env_kwargs_from, task_joints
+    from reach.runs.policy import check_perception
+    from reach.runs.rundir import RunDir
     from reach.training.supervised import collect_frames, episode_seeds_for
     from reach.vision.domains import ROOM_GROUPS, domain_list
 

@@ -22,8 +22,8 @@ def main() -> None:
 
     from reach.agents.teachers import make_teacher
     from reach.eval.harness import episode_seeds
-    from reach.eval.rollout import rollout, success_summary
     from reach.eval.stats import wilson_interval
+    from reach.runs.rollout import rollout, success_summary
     from reach.sim import get_task, make_env
 
     out = {}

@@ -57,12 +57,16 @@ LAYERS = (
     ("sim",),
     ("vision",),
     ("agents",),
+    ("runs",),
     ("training", "eval"),
-    ("sweep", "demo", "bench", "classic", "cli"),
+    ("study", "sweep", "demo", "bench", "classic"),
+    ("cli",),
 )
 """The packages of reach/, lowest first (docs/ARCHITECTURE.md, "Layers"): a package imports
-only its own floor and those below. training and eval share a floor while they still import
-each other."""
+only those on lower floors; the orchestrators (study, sweep, demo, bench, classic) also each
+other."""
+SIDE_BY_SIDE = {"training", "eval"}
+"""Packages of one floor that import neither each other."""
 
 
 def package_imports(path: Path) -> set[str]:
@@ -83,14 +87,16 @@ def floor(package: str) -> int | None:
 
 
 def climbs(root: Path) -> list[str]:
-    """``file -> package`` for every import of a package on a higher floor."""
+    """``file -> package`` for every import of a package on a higher floor, or between
+    training and eval."""
     bad = []
     for path in sorted(root.rglob("*.py")):
         parts = path.relative_to(root).parts
         here = floor(parts[0].removesuffix(".py"))
         for package in package_imports(path) - UTILITIES:
             there = floor(package)
-            if here is not None and there is not None and there > here:
+            apart = {parts[0], package} == SIDE_BY_SIDE
+            if here is not None and there is not None and (there > here or apart):
                 bad.append(f"{path.relative_to(root)} -> {package}")
     return bad
 
@@ -107,4 +113,6 @@ def test_no_import_climbs_a_floor(tmp_path: Path) -> None:
     assert climbs(ROOT / "reach") == []
     (tmp_path / "sim").mkdir()
     (tmp_path / "sim" / "env.py").write_text("def f():\n    from reach.vision.domains import make_renderer\n")
-    assert climbs(tmp_path) == ["sim/env.py -> vision"]  # the check can fail
+    (tmp_path / "training").mkdir()
+    (tmp_path / "training" / "loop.py").write_text("from reach.eval.harness import run_chunk\n")
+    assert climbs(tmp_path) == ["sim/env.py -> vision", "training/loop.py -> eval"]  # the check can fail

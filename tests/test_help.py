@@ -10,7 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = [
-    "reach/training/config.py",
+    "reach/runs/config.py",
     "reach/agents/config.py",
     "reach/agents/dqn.py",
     "reach/agents/ddpg.py",

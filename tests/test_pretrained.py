@@ -15,7 +15,7 @@ from scipy import stats
 import reach.pretrained
 from reach.cli import main, parse
 from reach.pretrained import PREFIX, available, resolve
-from reach.training.checkpoint import load_checkpoint
+from reach.runs.checkpoint import load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = available()

@@ -26,9 +26,9 @@ def reach_imports(path: Path) -> list[tuple[int, str, str | None]]:
 
 def test_the_import_walk_sees_nested_imports(tmp_path: Path) -> None:
     script = tmp_path / "s.py"
-    script.write_text("import reach.sim\ndef f():\n    from reach.eval.policy import load_agent, gone\n")
-    assert reach_imports(script) == [(1, "reach.sim", None), (3, "reach.eval.policy", "load_agent"),
-                                     (3, "reach.eval.policy", "gone")]  # fmt: skip
+    script.write_text("import reach.sim\ndef f():\n    from reach.runs.policy import load_agent, gone\n")
+    assert reach_imports(script) == [(1, "reach.sim", None), (3, "reach.runs.policy", "load_agent"),
+                                     (3, "reach.runs.policy", "gone")]  # fmt: skip
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.name for s in SCRIPTS])

@@ -16,8 +16,8 @@ from reach.agents.dqn import DQNConfig
 from reach.agents.replay import ReplayBuffer
 from reach.bench.common import machine, median_of_rounds
 from reach.io import atomic_write_json
+from reach.runs.config import TrainConfig
 from reach.sim import get_task
-from reach.training.config import TrainConfig
 from reach.training.loop import train
 
 

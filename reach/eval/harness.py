@@ -20,16 +20,16 @@ import numpy as np
 import tyro
 
 from reach.eval.parallel import Partial, run_in_workers
-from reach.eval.policy import PerceptionProbe, check_policy, policy_for
-from reach.eval.rollout import arm_record, rollout
 from reach.eval.stats import mean_interval, paired_records, wilson_interval
 from reach.io import atomic_write_json
 from reach.lifetime import RunStoppedError, WorkerError
 from reach.pretrained import portable
 from reach.progress import abandon, progress_bar
-from reach.training.checkpoint import CheckpointError, load_checkpoint
-from reach.training.config import env_kwargs_from
-from reach.training.rundir import RunDir, migrate
+from reach.runs.checkpoint import CheckpointError, load_checkpoint
+from reach.runs.config import env_kwargs_from
+from reach.runs.policy import PerceptionProbe, check_policy, policy_for
+from reach.runs.rollout import arm_record, rollout
+from reach.runs.rundir import RunDir, migrate
 from reach.vision.domains import ROOM_GROUPS
 
 CHUNK = 10

@@ -20,12 +20,12 @@ import rerun.blueprint as rrb
 import tyro
 
 from reach.eval.harness import episode_seeds, load_run
-from reach.eval.policy import policy_for
-from reach.eval.rollout import rollout
 from reach.progress import progress_bar
 from reach.recording import recording, viewer_url
-from reach.training.config import env_kwargs_from
-from reach.training.rundir import RunDir
+from reach.runs.config import env_kwargs_from
+from reach.runs.policy import policy_for
+from reach.runs.rollout import rollout
+from reach.runs.rundir import RunDir
 from reach.vision.domains import ReadingsRenderer, check_domain
 
 JPEG_QUALITY = 75

@@ -26,7 +26,7 @@ import tyro
 from reach.eval.stats import mean_interval
 from reach.io import atomic_write_bytes, atomic_write_text
 from reach.pretrained import resolve, shipped_name
-from reach.training.rundir import RunDir
+from reach.runs.rundir import RunDir
 from reach.vision.domains import ROOM_GROUPS
 
 WORST = 3

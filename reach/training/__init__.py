@@ -1,19 +1,17 @@
-"""Training: the run directory, the loops of every policy kind, resume, supervised data.
+"""Training: the loops of every policy kind, resume, supervised data (what a run is, its
+directory, configuration and checkpoints, lives beneath in :mod:`reach.runs`).
 
-- :mod:`~reach.training.config`: ``reach train``'s configuration and what it means for the
-  envs and the agent;
-- :mod:`~reach.training.rundir`: the run directory's layout, config.json's schema
-  version, metrics, checkpoint rotation;
 - :mod:`~reach.training.loop`: the RL loop (DQN, DDPG);
 - :mod:`~reach.training.resume`: resume checks and the exact state;
 - :mod:`~reach.training.pretrain`: DQN's supervised start;
-- :mod:`~reach.training.checkpoint`: safe loading and atomic writing of checkpoints.
+- :mod:`~reach.training.recipes`: named configurations;
+- :mod:`~reach.training.supervised`, ``fit``, ``distill``: the sim-to-real pipeline.
 """
 
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
-from reach.training.config import TrainConfig
+from reach.runs.config import TrainConfig
+from reach.runs.rundir import RunDir
 from reach.training.loop import train
-from reach.training.rundir import RunDir
 
 __all__ = ["DDPGConfig", "DQNConfig", "RunDir", "TrainConfig", "train"]

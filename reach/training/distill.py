@@ -30,15 +30,15 @@ import torch
 from reach.agents.runtime import set_threads
 from reach.agents.student import build_network
 from reach.agents.transfer import PERCEPTION_KEYS, network_arguments, policies_of
-from reach.eval.rollout import rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import abandon, progress_bar
+from reach.runs.checkpoint import load_into
+from reach.runs.config import EVAL_SEED_BASE, TrainConfig, task_joints
+from reach.runs.rollout import rollout, success_summary
+from reach.runs.rundir import SCHEMA_VERSION, RunDir
 from reach.sim import make_env
-from reach.training.checkpoint import load_into
-from reach.training.config import EVAL_SEED_BASE, TrainConfig, task_joints
 from reach.training.fit import FitConfig, FitStoppedError, fit
 from reach.training.resume import writing
-from reach.training.rundir import SCHEMA_VERSION, RunDir
 from reach.training.supervised import Frames, collect_frames, episode_seeds_for
 
 TEACHER_STREAM = 1
@@ -247,7 +247,7 @@ class Distillation:
     @torch.no_grad()
     def evaluate(self) -> dict[str, float]:
         """Success of the student and of the modular policy on the held-out training seeds."""
-        from reach.eval.policy import transfer_policy
+        from reach.runs.policy import transfer_policy
 
         cfg = self.cfg
         env = make_env(cfg.task, **cfg.env_kwargs())

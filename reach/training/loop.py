@@ -2,7 +2,7 @@
 :meth:`Workspace.train`, with collecting, updating, evaluating and saving as their own
 methods (DrQ-v2's ``Workspace``; SB3's ``collect_rollouts`` / ``train`` split).
 
-The run directory's layout is :mod:`reach.training.rundir`'s; resume and the exact state
+The run directory's layout is :mod:`reach.runs.rundir`'s; resume and the exact state
 are :mod:`reach.training.resume`'s; the supervised start is :mod:`reach.training.pretrain`'s.
 """
 
@@ -22,17 +22,17 @@ import torch
 from reach.agents.aux import aux_labels
 from reach.agents.replay import ReplayBuffer
 from reach.agents.runtime import set_threads
-from reach.eval.rollout import greedy, rollout, success_summary
 from reach.lifetime import RunStoppedError, StopRequests
 from reach.progress import progress_bar
+from reach.runs.checkpoint import load_into
+from reach.runs.config import EVAL_SEED_BASE, TrainConfig
+from reach.runs.rollout import greedy, rollout, success_summary
+from reach.runs.rundir import SCHEMA_VERSION, RunDir
 from reach.sim import get_task, make_env
 from reach.sim.vector import make_vector_env, set_env_states
-from reach.training.checkpoint import load_into
-from reach.training.config import EVAL_SEED_BASE, TrainConfig
 from reach.training.demos import Demonstrations
 from reach.training.pretrain import pretrain
 from reach.training.resume import exact_state, load_exact, writing
-from reach.training.rundir import SCHEMA_VERSION, RunDir
 
 
 @dataclass

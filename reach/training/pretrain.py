@@ -12,9 +12,9 @@ import numpy as np
 from reach.agents.aux import aux_labels, localization_errors
 from reach.agents.dqn import DQN
 from reach.progress import progress_bar
+from reach.runs.config import TrainConfig
+from reach.runs.rundir import RunDir
 from reach.sim.replay import play_episodes, render_in_workers
-from reach.training.config import TrainConfig
-from reach.training.rundir import RunDir
 
 PRETRAIN_SEED_LOW = 2**31
 """Pretraining episodes draw their reset seeds from ``[2**31, 2**32)``: apart from the

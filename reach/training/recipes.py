@@ -13,7 +13,7 @@ import shlex
 from dataclasses import dataclass
 from typing import Any
 
-from reach.training.config import TrainConfig
+from reach.runs.config import TrainConfig
 
 # Fields a recorded command set that do not change what a run learns (how many checkpoints it
 # keeps on disk); the recipes leave them at the defaults.
@@ -125,11 +125,12 @@ RECIPES: dict[str, Recipe] = {
 
 
 def recipes_help() -> str:
-    """The recipes as ``reach train --help`` lists them."""
+    """The recipes as ``reach train --help`` lists them: one paragraph each (the help
+    formatter keeps paragraphs and reflows the lines inside one)."""
     lines = [f"{name}: {r.about}" for name, r in RECIPES.items()]
     return (
         "Named recipes (reach train RECIPE --out DIR [overrides]; each is a command whose "
-        "result BENCHMARKS.md records):\n" + "\n".join(lines)
+        "result BENCHMARKS.md records):\n\n" + "\n\n".join(lines)
     )
 
 

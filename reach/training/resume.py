@@ -26,10 +26,10 @@ import torch
 
 from reach.agents.replay import ReplayBuffer
 from reach.recording import viewer_url
+from reach.runs.checkpoint import CheckpointError, check_compatible
+from reach.runs.config import AGENT_KEYS, RL_AGENTS, TrainConfig
+from reach.runs.rundir import RunDir
 from reach.sim.vector import get_env_states
-from reach.training.checkpoint import CheckpointError, check_compatible
-from reach.training.config import AGENT_KEYS, RL_AGENTS, TrainConfig
-from reach.training.rundir import RunDir
 
 T = TypeVar("T")
 

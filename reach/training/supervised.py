@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from reach.lifetime import die_with_parent
+from reach.vision.synthetic import keypoint_pixels
 
 CHUNK = 20
 """Episodes per worker task."""
@@ -96,20 +97,6 @@ def _cached(key: str, build: Callable[[], Any]) -> Any:
     return _CACHE[key]
 
 
-def keypoint_pixels(env: Any) -> np.ndarray:
-    """Pixel positions ``(n + 2, 2)`` of the base, each further joint, the fingertip and the
-    target centre in the env's camera as it is now (after the episode's appearance)."""
-    from reach.sim.model import CAMERA
-    from reach.vision.synthetic import PinholeCamera
-
-    physics, size = env.unwrapped.physics, env.unwrapped.image_size
-    camera = PinholeCamera(physics.model, physics.data, CAMERA, size, size)
-    arm_z = float(physics.data.site_xpos[physics._fingertip, 2])
-    joints = np.column_stack([physics.joint_xy(), np.full(physics.n_joints + 1, arm_z)])
-    target = np.array([[*physics.target_xy(), float(physics.data.geom_xpos[physics._target_geom, 2])]])
-    return camera.project(np.vstack([joints, target])).astype(np.float32)
-
-
 def _random_action(env: Any, rng: np.random.Generator) -> Any:
     space = env.action_space
     if hasattr(space, "n"):
@@ -151,7 +138,7 @@ def collect_chunk(chunk: Chunk) -> Frames:
     """The labelled frames of one chunk (runs in a worker; see the module)."""
     import reach  # noqa: F401  (GL backend in a spawned worker)
     from reach.agents.teachers import state_of_info
-    from reach.training.teachers import load_teacher
+    from reach.runs.teachers import load_teacher
 
     kwargs = chunk.env_kwargs
     teach = load_teacher(chunk.teacher, chunk.task, kwargs["action_mode"])

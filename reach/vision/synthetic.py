@@ -9,6 +9,7 @@ joints and fingertip land within a pixel of where MuJoCo draws them.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import cv2
 import mujoco
@@ -185,3 +186,16 @@ class SyntheticRenderer:
 
     def close(self) -> None:
         """Nothing to free (no GL)."""
+
+
+def keypoint_pixels(env: Any) -> np.ndarray:
+    """Pixel positions ``(n + 2, 2)`` of the base, each further joint, the fingertip and the
+    target centre in the env's camera as it is now (after the episode's appearance)."""
+    from reach.sim.model import CAMERA
+
+    physics, size = env.unwrapped.physics, env.unwrapped.image_size
+    camera = PinholeCamera(physics.model, physics.data, CAMERA, size, size)
+    arm_z = float(physics.data.site_xpos[physics._fingertip, 2])
+    joints = np.column_stack([physics.joint_xy(), np.full(physics.n_joints + 1, arm_z)])
+    target = np.array([[*physics.target_xy(), float(physics.data.geom_xpos[physics._target_geom, 2])]])
+    return camera.project(np.vstack([joints, target])).astype(np.float32)

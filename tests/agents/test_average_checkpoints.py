@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from reach.training.checkpoint import load_checkpoint, save_checkpoint
+from reach.runs.checkpoint import load_checkpoint, save_checkpoint
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "average_checkpoints.py"
 

@@ -38,8 +38,8 @@ def run_golden(name: str, root: Path) -> dict[str, Any]:
     """Train the golden run ``name`` in ``root``; its metrics and a summary of its weights."""
     import torch
 
+    from reach.runs.checkpoint import load_checkpoint
     from reach.training import DDPGConfig, DQNConfig, TrainConfig, train
-    from reach.training.checkpoint import load_checkpoint
 
     spec = RUNS[name]
     tiny_dqn = {"learning_starts": 60, "buffer_size": 500, "batch_size": 8, "target_update_interval": 40}

@@ -15,7 +15,7 @@ from reach.agents.teachers import (
     state_vector,
 )
 from reach.eval.harness import episode_seeds
-from reach.eval.rollout import rollout
+from reach.runs.rollout import rollout
 from reach.sim import get_task, make_env
 from reach.sim.task import planar_chain
 

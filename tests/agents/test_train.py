@@ -24,11 +24,11 @@ from reach.agents.aux import aux_dim, aux_labels
 from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import DQN, DQNConfig
 from reach.cli import main
+from reach.runs.checkpoint import CheckpointError, load_checkpoint
+from reach.runs.rundir import migrate
 from reach.sim import make_env
 from reach.training import RunDir, TrainConfig, train
-from reach.training.checkpoint import CheckpointError, load_checkpoint
 from reach.training.resume import check_agent_hyperparameters, prepare_run
-from reach.training.rundir import migrate
 
 TINY_DQN = DQNConfig(learning_starts=50, buffer_size=600, batch_size=16, target_update_interval=50)
 TINY_DDPG = DDPGConfig(learning_starts=50, buffer_size=600, batch_size=16, feature_dim=16, hidden=32)
@@ -573,7 +573,7 @@ def test_resume_without_exact_state_falls_back_to_a_refill(
 def test_a_run_saved_before_the_keypoint_encoder_still_loads(tmp_path: Path) -> None:
     """config.json of a run from before ``encoder`` existed: evaluation builds the conv net
     it trained, not today's default (which would not fit its checkpoint)."""
-    from reach.eval.policy import load_agent
+    from reach.runs.policy import load_agent
     from reach.sim import make_env
 
     cfg = _cfg(tmp_path, steps=80, dqn=dataclasses.replace(TINY_DQN, encoder="conv"))
@@ -693,9 +693,9 @@ def test_a_version_2_run_with_a_removed_switch_evaluates_but_is_not_resumed(tmp_
     """Version 3 dropped ``dqn.freeze_encoder`` and ``dqn.lr_end_factor``: a run that set one
     is still evaluated with its own network, and refused by name on --resume; a run that left
     them at their neutral values resumes as before."""
-    from reach.eval.policy import load_agent
+    from reach.runs.checkpoint import load_checkpoint, save_checkpoint
+    from reach.runs.policy import load_agent
     from reach.sim import make_env
-    from reach.training.checkpoint import load_checkpoint, save_checkpoint
     from reach.training.resume import resume_state
 
     cfg = _cfg(tmp_path, steps=80)

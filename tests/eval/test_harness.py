@@ -12,7 +12,7 @@ import pytest
 from reach.cli import main
 from reach.eval.harness import EvalConfig, episode_seeds, evaluate_run
 from reach.eval.stats import paired_difference, wilson_interval
-from reach.training.checkpoint import load_checkpoint
+from reach.runs.checkpoint import load_checkpoint
 
 
 def test_eval_json_follows_the_design_schema(run_dir: Path, tmp_path: Path) -> None:

@@ -110,7 +110,7 @@ def test_run_config_is_read_once_and_afresh_when_rewritten(
     run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from reach.eval import report
-    from reach.training.rundir import RunDir
+    from reach.runs.rundir import RunDir
 
     run = tmp_path / "run"
     run.mkdir()

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from reach.cli import main, parse
-from reach.training.config import TrainConfig
+from reach.runs.config import TrainConfig
 from reach.training.recipes import BOOKKEEPING, RECIPES
 from tests.test_docs import DOCS, argv
 

@@ -18,10 +18,10 @@ import torch
 
 from reach.agents.dqn import DQNConfig
 from reach.cli import main
+from reach.runs.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from reach.runs.rundir import RunDir
 from reach.training import TrainConfig, train
-from reach.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from reach.training.resume import is_finished
-from reach.training.rundir import RunDir
 
 TINY = DQNConfig(learning_starts=40, buffer_size=400, batch_size=8)
 
@@ -98,7 +98,7 @@ def test_resume_skips_a_damaged_latest_checkpoint_for_the_newest_whole_one(
 HOLD = """
 import sys, time
 from reach.training.resume import is_finished
-from reach.training.rundir import RunDir
+from reach.runs.rundir import RunDir
 RunDir(sys.argv[1]).acquire()
 print("held", flush=True)
 time.sleep(60)
@@ -399,7 +399,7 @@ KILLER = """
 import json, os, random, shutil, signal, sys, time
 os.environ.setdefault("MUJOCO_GL", "egl")
 from reach.cli import main
-from reach.training.rundir import RunDir
+from reach.runs.rundir import RunDir
 
 out, kills_wanted, argv = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
 rng, kills, attempts = random.Random(0), 0, 0

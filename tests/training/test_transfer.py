@@ -178,7 +178,7 @@ def test_sigterm_during_a_fit_leaves_a_checkpoint_at_that_batch(tmp_path: Path) 
     import sys
     import time
 
-    from reach.training.checkpoint import load_checkpoint
+    from reach.runs.checkpoint import load_checkpoint
 
     out = tmp_path / "run"
     argv = [sys.executable, "-m", "reach.cli", "train", "--out", str(out), *TINY]

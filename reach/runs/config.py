@@ -217,7 +217,7 @@ class TrainConfig:
             )
         if self.time_limit:
             raise ValueError("time_limit: for the RL agents; a transfer run's stages are set by --transfer.*")
-        from reach.training.teachers import load_teacher
+        from reach.runs.teachers import load_teacher
 
         load_teacher(self.transfer.teacher, self.task, self.action_mode)
 

@@ -14,8 +14,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from reach.eval.rollout import Act, greedy
-from reach.training.checkpoint import load_checkpoint, load_into
+from reach.runs.checkpoint import load_checkpoint, load_into
+from reach.runs.rollout import Act, greedy
 
 _AGENTS: dict[str, Any] = {}
 
@@ -28,7 +28,7 @@ def load_agent(run: str, checkpoint: str, config: dict[str, Any], env: gym.Env) 
     if key not in _AGENTS:
         import torch
 
-        from reach.training.config import agent_of_run
+        from reach.runs.config import agent_of_run
 
         torch.set_num_threads(1)
         state = load_checkpoint(Path(checkpoint))
@@ -71,7 +71,7 @@ def policy_for(
 
         from reach.agents.student import build_network
         from reach.agents.transfer import network_arguments
-        from reach.training.config import agent_config_from, task_joints
+        from reach.runs.config import agent_config_from, task_joints
 
         torch.set_num_threads(1)
         arguments = network_arguments(
@@ -91,7 +91,7 @@ def check_perception(saved: dict[str, Any] | None, arguments: dict[str, Any], pa
     if arguments.get("network") != "heatmaps":
         return
     from reach.agents.transfer import PERCEPTION_KEYS
-    from reach.training.checkpoint import CheckpointError
+    from reach.runs.checkpoint import CheckpointError
 
     saved = saved or {}
     diffs = [
@@ -108,9 +108,9 @@ def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
     from reach.agents.modular import ModularPolicy
     from reach.agents.perception import target_depth_ratio
     from reach.agents.student import StudentPolicy
+    from reach.runs.config import action_mode_of
+    from reach.runs.teachers import load_teacher
     from reach.sim import get_task
-    from reach.training.config import action_mode_of
-    from reach.training.teachers import load_teacher
 
     if policy == "student":
         return StudentPolicy(net, config["transfer"]["actions"] == "discrete")
@@ -145,8 +145,7 @@ class PerceptionProbe:
 
     def _score(self, keypoints: np.ndarray) -> None:
         from reach.sim.model import CAMERA
-        from reach.training.supervised import keypoint_pixels
-        from reach.vision.synthetic import PinholeCamera
+        from reach.vision.synthetic import PinholeCamera, keypoint_pixels
 
         physics = self.env.unwrapped.physics
         size = self.env.unwrapped.image_size

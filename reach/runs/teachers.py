@@ -40,10 +40,10 @@ def _state_agent(run: Path, task: str, action_mode: str) -> TeacherAct:
     import gymnasium as gym
     import torch
 
-    from reach.eval.policy import load_agent
+    from reach.runs.config import env_kwargs_from
+    from reach.runs.policy import load_agent
+    from reach.runs.rundir import RunDir
     from reach.sim import make_env
-    from reach.training.config import env_kwargs_from
-    from reach.training.rundir import RunDir
 
     config = RunDir(run).read_config()
     if config.get("agent") not in ("dqn", "ddpg"):

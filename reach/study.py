@@ -35,11 +35,11 @@ from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.record import RecordConfig, record_run
 from reach.eval.report import ReportConfig, read_eval, worst_episodes, write_report
 from reach.pretrained import resolve
-from reach.training.checkpoint import CheckpointError
-from reach.training.config import TrainConfig
+from reach.runs.checkpoint import CheckpointError
+from reach.runs.config import TrainConfig
+from reach.runs.rundir import RunDir
 from reach.training.loop import train
 from reach.training.resume import is_finished, resume_state
-from reach.training.rundir import RunDir
 from reach.vision.domains import domain_list
 
 SYNTHETIC_EVAL = ("synthetic", "sim", "realistic", "readings:realistic")

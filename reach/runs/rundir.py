@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
-from reach.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from reach.runs.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 
 SCHEMA_VERSION = 3
 """The version of config.json this code writes."""
