@@ -1,18 +1,22 @@
 """Named training recipes: ``reach train RECIPE --out DIR [overrides]``.
 
-A recipe is a full ``reach train`` configuration under a name, each one the command of a
-result that BENCHMARKS.md records (``command``, in the section ``section``). Overrides on
-the command line change any field of it, as tyro's base-configuration support gives:
-``reach train dqn-sim --out runs/a --seed 3``.
+A recipe is a full ``reach train`` configuration under a name, built in code (a
+``TrainConfig``, or another recipe's with a field replaced), each one the configuration of a
+result that BENCHMARKS.md records in the section ``section``; its command is derived from
+it (``Recipe.command``, shown by ``reach train RECIPE --help``). Overrides on the command
+line change any field of it, as tyro's base-configuration support gives: ``reach train
+dqn-sim --out runs/a --seed 3``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import shlex
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
+from reach.agents.ddpg import DDPGConfig
+from reach.agents.dqn import DQNConfig
 from reach.runs.config import TrainConfig
 
 # Fields a recorded command set that do not change what a run learns (how many checkpoints it
@@ -29,21 +33,48 @@ class Recipe:
     """What it trains, in one line (``reach train --help`` lists it)."""
     section: str
     """The BENCHMARKS.md heading whose table records its result."""
-    command: str
-    """The recorded ``reach train`` command (``S`` for the seed, ``RUN`` for the folder)."""
+    base: TrainConfig
+    """The configuration (its ``out`` and ``seed`` are the run's own)."""
 
-    def args(self, seed: int = 0, out: str = "RUN") -> list[str]:
-        """The recorded command's arguments after ``reach train``, for one seed."""
-        words = shlex.split(self.command)
-        assert words[:2] == ["reach", "train"], self.command
-        return [out if w == "RUN" else str(seed) if w == "S" else w for w in words[2:]]
+    @property
+    def command(self) -> str:
+        """Its ``reach train`` command, derived from :attr:`base`: every field that differs
+        from the defaults, then ``--seed S --out RUN`` (``S`` the seed, ``RUN`` the folder)."""
+        return " ".join(
+            ["reach", "train", *flags(self.base, TrainConfig(out=RUN)), "--seed", "S", "--out", "RUN"]
+        )
 
     def config(self) -> TrainConfig:
         """The recipe as a ``TrainConfig`` whose ``out`` is still to be given."""
-        import tyro
+        return dataclasses.replace(self.base, **_bookkeeping_defaults(), recipe=self.name)
 
-        cfg = tyro.cli(TrainConfig, args=self.args(), prog=f"reach train {self.name}")
-        return dataclasses.replace(cfg, **_bookkeeping_defaults(), recipe=self.name)
+
+RUN = Path("RUN")
+"""The placeholder folder of a recipe's configuration."""
+
+
+def flags(cfg: Any, default: Any, prefix: str = "") -> list[str]:
+    """The command-line options that turn ``default`` into ``cfg`` (nested configurations as
+    ``--dqn.name``), in field order; the fields that do not change what a run learns
+    (:data:`BOOKKEEPING`) and the seed are left out."""
+    out: list[str] = []
+    for f in dataclasses.fields(cfg):
+        value, base = getattr(cfg, f.name), getattr(default, f.name)
+        if not prefix and f.name in (*BOOKKEEPING, "seed"):
+            continue
+        if dataclasses.is_dataclass(value):
+            out += flags(value, base, f"{prefix}{f.name}.")
+            continue
+        if value == base:
+            continue
+        name = f.name.replace("_", "-")
+        if isinstance(value, bool):
+            out.append(f"--{prefix}{name}" if value else f"--{prefix}no-{name}")
+        elif isinstance(value, (tuple, list)):
+            out += [f"--{prefix}{name}", *(str(v) for v in value)]
+        else:
+            out += [f"--{prefix}{name}", str(value)]
+    return out
 
 
 def _bookkeeping_defaults() -> dict[str, Any]:
@@ -54,6 +85,74 @@ def _bookkeeping_defaults() -> dict[str, Any]:
     return {**defaults, "out": tyro.MISSING}
 
 
+# The recipes, each built in code from a base (a recipe that adds one setting to another is
+# that one with the setting replaced). BENCHMARKS.md records each one's command and result.
+DQN_SIM = TrainConfig(
+    out=RUN,
+    task="reach-3dof",
+    agent="dqn",
+    domain="sim",
+    reward="progress",
+    steps=480_000,
+    time_limit=1200.0,
+    eval_every=60_000,
+    eval_episodes=50,
+    dqn=DQNConfig(encoder="keypoints", aux_weight=10.0, train_freq=8, ema_tau=2e-4),
+)
+DQN_SYNTHETIC = dataclasses.replace(
+    DQN_SIM,
+    domain="synthetic",
+    steps=560_000,
+    eval_every=80_000,
+    dqn=DQNConfig(encoder="keypoints", train_freq=8, ema_tau=2e-4),
+)
+DDPG_SIM = TrainConfig(
+    out=RUN,
+    task="reach-3dof",
+    agent="ddpg",
+    domain="sim",
+    reward="progress",
+    steps=400_000,
+    time_limit=2400.0,
+    eval_every=20_000,
+    eval_episodes=50,
+    ddpg=DDPGConfig(encoder="keypoints", aux_weight=10.0),
+)
+DDPG_REACHER_EASY = TrainConfig(
+    out=RUN,
+    task="dmc-reacher-easy",
+    agent="ddpg",
+    image_size=84,
+    frame_stack=3,
+    action_repeat=4,
+    steps=25_000,
+    eval_every=2_500,
+    eval_episodes=10,
+    checkpoint_every=2_500,
+    ddpg=DDPGConfig(batch_size=256, gamma=0.99, std_steps=25_000, learning_starts=1_000),
+)
+DQN_RANDOMIZED_WIDE = TrainConfig(
+    out=RUN,
+    task="reach-3dof",
+    agent="dqn",
+    domain="randomized-wide",
+    reward="progress",
+    image_size=128,
+    steps=300_000,
+    eval_every=100_000,
+    eval_episodes=20,
+    dqn=DQNConfig(
+        encoder="keypoints",
+        aux_weight=10.0,
+        aux_links=True,
+        train_freq=8,
+        ema_tau=2e-4,
+        pretrain_episodes=7_000,
+        pretrain_updates=14_000,
+        input_norm=True,
+    ),
+)
+TRANSFER_BROAD = TrainConfig(out=RUN, agent="transfer", domain="randomized-broad", eval_episodes=50)
 RECIPES: dict[str, Recipe] = {
     r.name: r
     for r in (
@@ -61,64 +160,44 @@ RECIPES: dict[str, Recipe] = {
             "dqn-sim",
             "DQN on reach-3dof `sim` pixels: keypoint encoder, auxiliary loss, 20 minutes",
             "DQN from pixels: `sim` and `synthetic`, 90% in 20 minutes",
-            "reach train --task reach-3dof --agent dqn --domain sim --reward progress "
-            "--steps 480000 --time-limit 1200 --eval-every 60000 --eval-episodes 50 "
-            "--checkpoint-every 10000 --keep-checkpoints 100 --seed S --dqn.encoder keypoints "
-            "--dqn.aux-weight 10 --dqn.train-freq 8 --dqn.ema-tau 2e-4 --out RUN",
+            DQN_SIM,
         ),
         Recipe(
             "dqn-sim-demos",
             "dqn-sim with the scripted planner acting in a quarter of the training episodes",
             "DQN from pixels: `sim` and `synthetic`, 90% in 20 minutes",
-            "reach train --task reach-3dof --agent dqn --domain sim --reward progress "
-            "--steps 480000 --time-limit 1200 --eval-every 60000 --eval-episodes 50 "
-            "--checkpoint-every 10000 --keep-checkpoints 100 --seed S --dqn.encoder keypoints "
-            "--dqn.aux-weight 10 --dqn.train-freq 8 --dqn.ema-tau 2e-4 --demo-fraction 0.25 --out RUN",
+            dataclasses.replace(DQN_SIM, demo_fraction=0.25),
         ),
         Recipe(
             "dqn-synthetic",
             "DQN on reach-3dof `synthetic` images drawn from the joint readings, 20 minutes",
             "DQN from pixels: `sim` and `synthetic`, 90% in 20 minutes",
-            "reach train --task reach-3dof --agent dqn --domain synthetic --reward progress "
-            "--steps 560000 --time-limit 1200 --eval-every 80000 --eval-episodes 50 "
-            "--checkpoint-every 10000 --keep-checkpoints 100 --seed S --dqn.encoder keypoints "
-            "--dqn.train-freq 8 --dqn.ema-tau 2e-4 --out RUN",
+            DQN_SYNTHETIC,
         ),
         Recipe(
             "ddpg-sim",
             "DDPG on reach-3dof `sim` pixels: keypoint encoder, auxiliary loss, 40 minutes",
             "DDPG from pixels: `sim`, 80% in 40 minutes",
-            "reach train --task reach-3dof --agent ddpg --domain sim --reward progress "
-            "--steps 400000 --time-limit 2400 --eval-every 20000 --eval-episodes 50 "
-            "--checkpoint-every 10000 --keep-checkpoints 100 --seed S "
-            "--ddpg.encoder keypoints --ddpg.aux-weight 10 --out RUN",
+            DDPG_SIM,
         ),
         Recipe(
             "ddpg-reacher-easy",
             "DDPG on dm_control's reacher-easy from 84 px pixels, DrQ's setting, 100k env steps",
             "DDPG on dm_control's reacher-easy (the GPU check's setting, on the CPU)",
-            "reach train --task dmc-reacher-easy --agent ddpg --image-size 84 --frame-stack 3 "
-            "--action-repeat 4 --steps 25000 --ddpg.batch-size 256 --ddpg.gamma 0.99 "
-            "--ddpg.std-steps 25000 --ddpg.learning-starts 1000 --eval-every 2500 --eval-episodes 10 "
-            "--checkpoint-every 2500 --seed S --out RUN",
+            DDPG_REACHER_EASY,
         ),
         Recipe(
             "dqn-randomized-wide",
             "DQN on `randomized-wide` at 128 px: supervised start of 7,000 rooms, standardized "
             "images, 300k steps",
             "Domain randomisation: what it keeps on `realistic`",
-            "reach train --task reach-3dof --agent dqn --domain randomized-wide --reward progress "
-            "--image-size 128 --steps 300000 --eval-every 100000 --eval-episodes 20 "
-            "--checkpoint-every 10000 --keep-checkpoints 100 --seed S --dqn.encoder keypoints "
-            "--dqn.aux-weight 10 --dqn.aux-links --dqn.train-freq 8 --dqn.ema-tau 2e-4 "
-            "--dqn.pretrain-episodes 7000 --dqn.pretrain-updates 14000 --dqn.input-norm --out RUN",
+            DQN_RANDOMIZED_WIDE,
         ),
         Recipe(
             "transfer-broad",
             "Sim-to-real pipeline on `randomized-broad`: state teacher, perception, distilled student",
             "The whole pipeline, five seeds",
-            "reach train --agent transfer --domain randomized-broad --out RUN --seed S "
-            "--eval-episodes 50 --no-progress",
+            TRANSFER_BROAD,
         ),
     )
 }

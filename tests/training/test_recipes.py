@@ -88,3 +88,20 @@ def test_a_recipe_run_names_its_recipe_and_resume_asks_for_it(tmp_path: Path, ca
     err = capsys.readouterr().err
     assert f"reach train dqn-sim --out {run} --resume" in err and err.count("\n") == 1
     assert (run / "metrics.jsonl").read_text() == before
+
+
+@pytest.mark.parametrize("name", list(RECIPES))
+def test_a_recipes_derived_command_gives_its_config(name: str) -> None:
+    import shlex
+
+    recipe = RECIPES[name]
+    words = shlex.split(recipe.command)
+    assert words[:2] == ["reach", "train"] and words[-4:] == ["--seed", "S", "--out", "RUN"]
+    derived = parse(argv(recipe.command))
+    assert learning_fields(derived) == learning_fields(parse(["train", name, "--out", "runs/x"]))
+
+
+def test_a_recipe_built_from_another_differs_in_what_it_replaces() -> None:
+    demos, sim = RECIPES["dqn-sim-demos"].config(), RECIPES["dqn-sim"].config()
+    assert dataclasses.replace(demos, demo_fraction=sim.demo_fraction, recipe=sim.recipe) == sim
+    assert "--demo-fraction 0.25" in RECIPES["dqn-sim-demos"].command
