@@ -30,7 +30,7 @@ from reach.pretrained import PretrainedConfig
 from reach.runs.config import TrainConfig
 from reach.study import StudyConfig
 from reach.sweep import SweepConfig
-from reach.training.recipes import parse_recipe, recipes_help
+from reach.training.recipes import AGENTS, parse_agent, parse_recipe, recipes_help
 from reach.vision.frames import FramesConfig
 
 
@@ -94,8 +94,11 @@ RUNNERS: dict[type, str] = {
 def parse(argv: list[str] | None = None) -> object:
     """The command's config that ``argv`` (the arguments after ``reach``) gives; tyro prints
     the usage and raises ``SystemExit`` for bad or missing options and for ``--help``.
-    ``reach train RECIPE ...`` starts from the named recipe instead of the defaults."""
+    ``reach train AGENT ...`` shows and takes one agent's options, ``reach train RECIPE
+    ...`` starts from the named recipe instead of the defaults."""
     argv = sys.argv[1:] if argv is None else argv
+    if len(argv) > 1 and argv[0] == "train" and argv[1] in AGENTS:
+        return parse_agent(argv[1], argv[2:])
     if len(argv) > 1 and argv[0] == "train" and not argv[1].startswith("-"):
         try:
             return parse_recipe(argv[1], argv[2:])

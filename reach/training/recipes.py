@@ -208,8 +208,9 @@ def recipes_help() -> str:
     formatter keeps paragraphs and reflows the lines inside one)."""
     lines = [f"{name}: {r.about}" for name, r in RECIPES.items()]
     return (
-        "Named recipes (reach train RECIPE --out DIR [overrides]; each is a command whose "
-        "result BENCHMARKS.md records):\n\n" + "\n\n".join(lines)
+        "One agent's options only: reach train dqn|ddpg|transfer --out DIR [options] (its "
+        "--help lists them).\n\nNamed recipes (reach train RECIPE --out DIR [overrides]; each "
+        "is a command whose result BENCHMARKS.md records):\n\n" + "\n\n".join(lines)
     )
 
 
@@ -229,3 +230,38 @@ def parse_recipe(name: str, args: list[str]) -> TrainConfig:
         description=f"{recipe.about}.\n\nThe recorded command ({recipe.section!r} in BENCHMARKS.md):\n"
         f"{recipe.command}\n\nAny option below overrides it.",
     )
+
+
+AGENTS = ("dqn", "ddpg", "transfer")
+"""The agents ``reach train AGENT`` names, each with its own options."""
+
+
+def _agent_view(agent: str) -> type:
+    """``TrainConfig`` as ``reach train AGENT`` shows it: the agent fixed and the other
+    agents' option groups hidden (they keep their defaults)."""
+    import tyro
+
+    from reach.runs.config import AGENT_CONFIGS
+
+    hidden = [
+        (name, tyro.conf.Suppress[cls], dataclasses.field(default_factory=cls))
+        for name, cls in AGENT_CONFIGS.items()
+        if name != agent
+    ]
+    fields = [("agent", tyro.conf.Suppress[str], dataclasses.field(default=agent)), *hidden]
+    return dataclasses.make_dataclass(f"Train_{agent}", fields, bases=(TrainConfig,), frozen=True)
+
+
+def parse_agent(agent: str, args: list[str]) -> TrainConfig:
+    """``reach train AGENT ARGS``: the shared options and that agent's own (tyro prints the
+    usage and exits 2 for bad options and for ``--help``)."""
+    import tyro
+
+    view = tyro.cli(
+        _agent_view(agent),
+        args=args,
+        prog=f"reach train {agent}",
+        description=f"Train {agent}: the options every run shares and --{agent}.* (the other "
+        "agents' options keep their defaults).",
+    )
+    return TrainConfig(**{f.name: getattr(view, f.name) for f in dataclasses.fields(TrainConfig)})

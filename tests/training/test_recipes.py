@@ -105,3 +105,19 @@ def test_a_recipe_built_from_another_differs_in_what_it_replaces() -> None:
     demos, sim = RECIPES["dqn-sim-demos"].config(), RECIPES["dqn-sim"].config()
     assert dataclasses.replace(demos, demo_fraction=sim.demo_fraction, recipe=sim.recipe) == sim
     assert "--demo-fraction 0.25" in RECIPES["dqn-sim-demos"].command
+
+
+def test_train_agent_shows_and_takes_that_agents_options_only(capsys: pytest.CaptureFixture) -> None:
+    cfg = parse(["train", "ddpg", "--out", "runs/x", "--ddpg.gamma", "0.9", "--steps", "500"])
+    assert isinstance(cfg, TrainConfig) and type(cfg) is TrainConfig
+    assert (cfg.agent, cfg.ddpg.gamma, cfg.steps) == ("ddpg", 0.9, 500)
+    assert cfg.dqn == TrainConfig(out=Path("x")).dqn  # the others keep their defaults
+    with pytest.raises(SystemExit) as exc:
+        parse(["train", "ddpg", "--out", "runs/x", "--dqn.gamma", "0.9"])
+    assert exc.value.code == 2
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        parse(["train", "transfer", "--help"])
+    text = capsys.readouterr().out
+    assert "--transfer.rooms" in text and "--dqn." not in text and "--ddpg." not in text
+    assert "--agent {" not in text  # fixed by the subcommand
