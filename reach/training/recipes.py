@@ -17,6 +17,7 @@ from typing import Any
 
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
+from reach.agents.transfer import TransferConfig
 from reach.runs.config import TrainConfig
 
 # Fields a recorded command set that do not change what a run learns (how many checkpoints it
@@ -153,6 +154,21 @@ DQN_RANDOMIZED_WIDE = TrainConfig(
     ),
 )
 TRANSFER_BROAD = TrainConfig(out=RUN, agent="transfer", domain="randomized-broad", eval_episodes=50)
+TRANSFER_HEATMAPS = dataclasses.replace(
+    TRANSFER_BROAD,
+    image_size=160,
+    transfer=TransferConfig(
+        network="heatmaps",
+        rooms=8_000,
+        frames_per_room=8,
+        updates=6_000,
+        batch_size=32,
+        dagger_rounds=0,
+        jitter=0.0,
+        shift_pad=0,
+    ),
+)
+
 RECIPES: dict[str, Recipe] = {
     r.name: r
     for r in (
@@ -198,6 +214,13 @@ RECIPES: dict[str, Recipe] = {
             "Sim-to-real pipeline on `randomized-broad`: state teacher, perception, distilled student",
             "The whole pipeline, five seeds",
             TRANSFER_BROAD,
+        ),
+        Recipe(
+            "transfer-heatmaps",
+            "Sim-to-real on rule-bound `randomized-broad`: heatmaps perception at 160 px told the "
+            "target's colour, the oracle controller, the camera registered to the joint readings",
+            "Sim-to-real, second design: a named target, solvable rooms, heatmaps, the readings",
+            TRANSFER_HEATMAPS,
         ),
     )
 }
