@@ -1,6 +1,7 @@
 """What one update of DrQ's SAC costs on this CPU, before any SAC is built (BENCHMARKS.md).
 
-    python scripts/drq_update_cost.py [--batches 512,256,128] [--updates 3] [--json-out F]
+    python scripts/drq_update_cost.py [--batches 512,256,128] [--updates 3]
+        [--encoders drq,conv,keypoints] [--json-out F]
 
 DrQ's network for the PlaNet benchmark (Kostrikov et al. 2020): 84x84 frames stacked three
 deep, an encoder of four 3x3 convolutions of 32 channels (the first of stride 2, so its maps
@@ -9,7 +10,9 @@ two 1,024-unit layers. One update as DrQ makes it: the critic's target averaged 
 augmentations of the next observation (no gradient), its loss over M = 2 augmentations of
 the observation (the encoder trained by the critic), and every second update the actor and
 the temperature (the encoder detached). Random pixels, Adam, ``torch.set_num_threads`` at
-the machine's cores; only times are measured, nothing is learnt.
+the machine's cores; only times are measured, nothing is learnt. ``--encoders`` also times
+the same update with reach's encoders (``conv``, ``keypoints``: an 8x8 stride-4 stem) in
+place of DrQ's.
 """
 
 from __future__ import annotations
@@ -44,19 +47,31 @@ def drq_networks(action_dim: int = 2, stack: int = 3, size: int = 84):
     return encoder, trunk, critics, actor, features
 
 
-def time_updates(batch: int, updates: int, k: int = 2, m: int = 2) -> float:
-    """Median seconds of one DrQ update at ``batch`` (see the module)."""
+def time_updates(batch: int, updates: int, encoder_kind: str = "drq", k: int = 2, m: int = 2) -> float:
+    """Median seconds of one DrQ update at ``batch`` (see the module), with DrQ's encoder or
+    one of reach's (``conv``, ``keypoints``: their default widths, on uint8 frames)."""
     import copy
 
     import torch
 
     encoder, trunk, critics, actor, _ = drq_networks()
+    obs = torch.rand(batch, 9, 84, 84)
+    if encoder_kind != "drq":
+        import gymnasium as gym
+        import numpy as np
+
+        from reach.agents.encoders import make_encoder
+
+        encoder = make_encoder(gym.spaces.Box(0, 255, (84, 84, 9), np.uint8), image_encoder=encoder_kind)
+        trunk = torch.nn.Sequential(
+            torch.nn.Linear(encoder.out_dim, 50), torch.nn.LayerNorm(50), torch.nn.Tanh()
+        )
+        obs = torch.randint(0, 256, (batch, 84, 84, 9), dtype=torch.uint8)
     target = copy.deepcopy(torch.nn.ModuleList([encoder, trunk, critics]))
     critic_opt = torch.optim.Adam(
         [*encoder.parameters(), *trunk.parameters(), *critics.parameters()], lr=1e-3
     )
     actor_opt = torch.optim.Adam(actor.parameters(), lr=1e-3)
-    obs = torch.rand(batch, 9, 84, 84)
     action = torch.rand(batch, 2) * 2 - 1
     seconds = []
     for step in range(updates + 1):
@@ -92,6 +107,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--batches", default="512,256,128")
     parser.add_argument("--updates", type=int, default=3)
+    parser.add_argument("--encoders", default="drq", help="comma-separated: drq, conv, keypoints")
     parser.add_argument("--json-out", type=Path)
     args = parser.parse_args()
 
@@ -105,11 +121,12 @@ def main() -> None:
 
     torch.set_num_threads(max(1, torch.get_num_threads()))
     _, _, _, _, features = drq_networks()
-    rows = {}
-    for batch in (int(b) for b in args.batches.split(",")):
-        rows[batch] = time_updates(batch, args.updates)
-        hours = 25_000 * rows[batch] / 3600  # 100k env steps at action repeat 4: one update a step
-        print(f"batch {batch}: {rows[batch]:.2f} s an update; 25,000 updates (100k env steps) {hours:.1f} h")
+    rows: dict[str, dict[int, float]] = {}
+    for kind in args.encoders.split(","):
+        for batch in (int(b) for b in args.batches.split(",")):
+            seconds = rows.setdefault(kind, {})[batch] = time_updates(batch, args.updates, kind)
+            hours = 25_000 * seconds / 3600  # 100k env steps at action repeat 4: one update a step
+            print(f"{kind} encoder, batch {batch}: {seconds:.2f} s an update; 25,000 updates {hours:.1f} h")
     if args.json_out:
         atomic_write_json(
             args.json_out,
