@@ -35,13 +35,17 @@ Sweep file (TOML)::
     cpus = 1
     gpu = 0.0                             # a fraction of a GPU, e.g. 0.25
 
-    [train]                               # any `reach train` option
-    reward = "progress"
+    [train]                               # any `reach train` option, read by tyro as
+    reward = "progress"                   # the command line reads it (--reward progress)
     eval_every = 25000
     time_limit = 1200                     # optional: seconds of training per attempt
 
     [train.dqn]                           # any --dqn.* option
     learning_rate = 0.0005
+
+or, with the command line's own syntax, before the first table::
+
+    train = "--reward progress --eval-every 25000 --dqn.learning-rate 5e-4"
 
 A trial is finished once it has its ``eval.json``. With ``time_limit`` a trial that stops
 on its budget before ``steps`` is evaluated there and is finished: running the sweep again
@@ -204,40 +208,29 @@ def _domains(path: Path, data: dict[str, Any], key: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _coerce(path: Path, where: str, default: Any, value: Any) -> Any:
-    """``value`` for a field whose default is ``default``, refusing a wrong type."""
-    if isinstance(default, bool):
-        ok = isinstance(value, bool)
-    elif isinstance(default, int):
-        ok = isinstance(value, int) and not isinstance(value, bool)
-    elif isinstance(default, float):
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-        value = float(value) if ok else value
-    elif isinstance(default, tuple):
-        ok = isinstance(value, list)
-        value = tuple(value) if ok else value
-    else:  # str (e.g. reward)
-        ok = isinstance(value, str)
-    if not ok:
-        raise _fail(path, f"{where}: expected {type(default).__name__}, got {value!r}")
-    return value
-
-
-def _overrides(path: Path, cls: type, table: Any, where: str, skip: set[str]) -> dict[str, Any]:
-    if not isinstance(table, dict):
-        raise _fail(path, f"[{where}] must be a table")
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in skip}
-    unknown = sorted(set(table) - set(fields))
-    if unknown:
-        raise _fail(path, f"[{where}] has unknown keys {unknown}; valid: {sorted(fields)}")
-    out = {}
+def table_args(table: dict[str, Any], prefix: str = "") -> list[str]:
+    """A ``[train]`` table as ``reach train`` options: ``key = value`` as ``--key value``,
+    ``[train.dqn]``'s keys as ``--dqn.key``, true and false as ``--key`` and ``--no-key``, a
+    list as its values in a row. tyro then reads them as it reads the command line."""
+    args: list[str] = []
     for key, value in table.items():
-        f = fields[key]
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
-        if default is None:  # an optional field: the type named in its annotation
-            default = next((t() for t in (float, int) if t.__name__ in str(f.type)), "")
-        out[key] = _coerce(path, f"{where}.{key}", default, value)
-    return out
+        name = f"{prefix}{key}".replace("_", "-")
+        if isinstance(value, dict):
+            args += table_args(value, f"{prefix}{key}.")
+        elif isinstance(value, bool):
+            head, _, tail = name.rpartition(".")
+            args.append(f"--{name}" if value else f"--{head + '.' if head else ''}no-{tail}")
+        elif isinstance(value, list):
+            args += [f"--{name}", *(str(v) for v in value)]
+        else:
+            args += [f"--{name}", str(value)]
+    return args
+
+
+def _tyro_message(text: str) -> str:
+    """The one line that says what is wrong in tyro's boxed error."""
+    lines = [line.strip() for line in text.splitlines() if line.strip().strip("-─━ ")]
+    return lines[1] if len(lines) > 1 else (lines[0] if lines else "not valid reach train options")
 
 
 def load_sweep(path: Path) -> SweepSpec:
@@ -303,20 +296,62 @@ def _counts(path: Path, data: dict[str, Any]) -> dict[str, int]:
 
 
 def _resources(path: Path, data: dict[str, Any]) -> Resources:
-    resources = Resources(**_overrides(path, Resources, data.get("resources", {}), "resources", set()))
+    table = data.get("resources", {})
+    if not isinstance(table, dict) or set(table) - {"cpus", "gpu"}:
+        raise _fail(path, f"[resources] must be a table of cpus and gpu, got {table!r}")
+    values = {k: v for k, v in table.items()}
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values.values()):
+        raise _fail(path, f"resources: cpus and gpu must be numbers, got {table!r}")
+    resources = Resources(**{k: float(v) for k, v in values.items()})
     if not (resources.cpus > 0 and resources.gpu >= 0 and math.isfinite(resources.cpus + resources.gpu)):
         raise _fail(path, f"resources: cpus must be finite and > 0, gpu finite and >= 0, got {resources}")
     return resources
 
 
 def _train_overrides(path: Path, data: dict[str, Any]) -> dict[str, Any]:
-    """The ``[train]`` table (and its ``[train.AGENT]`` tables) as typed overrides."""
-    train_table = dict(data.get("train", {}))
-    nested = {k: train_table.pop(k) for k in AGENT_CONFIGS if k in train_table}
-    train = _overrides(path, TrainConfig, train_table, "train", _RESERVED | set(AGENT_CONFIGS))
-    for key, cls in AGENT_CONFIGS.items():
-        if key in nested:
-            train[key] = _overrides(path, cls, nested[key], f"train.{key}", set())
+    """What ``[train]`` sets (a table, with ``[train.AGENT]`` tables, or a string of ``reach
+    train`` options as typed on the command line), read by tyro as the CLI reads it: the
+    fields it changes from the defaults, agents' as ``{agent: {field: value}}``."""
+    import contextlib
+    import io
+    import shlex
+
+    import tyro
+
+    given = data.get("train", {})
+    if isinstance(given, str):
+        args = shlex.split(given)
+    elif isinstance(given, dict):
+        args = table_args(given)
+    else:
+        raise _fail(path, f"[train] must be a table or a string of reach train options, got {given!r}")
+    for arg in args:
+        name = arg[2:].split("=")[0].replace("-", "_") if arg.startswith("--") else ""
+        if name in _RESERVED or name.removeprefix("no_") in _RESERVED:
+            raise _fail(
+                path,
+                f"[train]: --{name.replace('_', '-')} is the sweep's own (reserved: {sorted(_RESERVED)})",
+            )
+    text = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(text), contextlib.redirect_stdout(text):
+            cfg = tyro.cli(TrainConfig, args=["--out", "unused", *args], prog="[train]")
+    except SystemExit:
+        raise _fail(path, f"[train]: {_tyro_message(text.getvalue())}") from None
+    default = TrainConfig(out=Path("unused"))
+    train: dict[str, Any] = {}
+    for f in dataclasses.fields(TrainConfig):
+        value, base = getattr(cfg, f.name), getattr(default, f.name)
+        if f.name in AGENT_CONFIGS:
+            changed = {
+                g.name: getattr(value, g.name)
+                for g in dataclasses.fields(value)
+                if getattr(value, g.name) != getattr(base, g.name)
+            }
+            if changed:
+                train[f.name] = changed
+        elif f.name != "out" and value != base:
+            train[f.name] = value
     return train
 
 

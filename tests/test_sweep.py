@@ -77,17 +77,21 @@ def _metrics(run: Path) -> list[dict]:
         (lambda s: s.replace("steps = 200", "steps = 0"), "steps must be an integer >= 1"),
         (lambda s: s.replace('train_domains = ["sim"]', 'train_domains = ["nowhere"]'), "nowhere"),
         (lambda s: s.replace('"sim", "synthetic"]', '"sim", "x"]'), "eval_domains"),
-        (lambda s: s + "\nbogus = 1\n", "unknown keys \\['bogus'\\]"),
+        (lambda s: s + "\nbogus = 1\n", "Unrecognized options: --dqn.bogus"),  # under [train.dqn]
+        (lambda s: "bogus = 1\n" + s, "unknown keys \\['bogus'\\]"),
         (lambda s: s.replace('tasks = ["reach-3dof"]\n', ""), "missing keys \\['tasks'\\]"),
-        (lambda s: s.replace("image_size = 40", "image_size = 'big'"), "train.image_size: expected int"),
-        (lambda s: s.replace("[train]\n", "[train]\nstep_cost = 'x'\n"), "train.step_cost: expected float"),
-        (lambda s: s.replace("[train]\n", "[train]\nreward = 1\n"), "train.reward: expected str"),
-        (lambda s: s.replace("batch_size = 16", "batch_size = 16\nlr = 1"), "train.dqn\\] has unknown keys"),
+        (
+            lambda s: s.replace("image_size = 40", "image_size = 'big'"),
+            "\\[train\\]: Error parsing --image-size",
+        ),
+        (lambda s: s.replace("[train]\n", "[train]\nstep_cost = 'x'\n"), "Error parsing --step-cost"),
+        (lambda s: s.replace("[train]\n", "[train]\nreward = 1\n"), "--reward"),
+        (lambda s: s.replace("batch_size = 16", "batch_size = 16\nlr = 1"), "Unrecognized options: --dqn.lr"),
         (lambda s: s.replace("batch_size = 16", "batch_size = 6000"), "batch_size"),
         (lambda s: s.replace("cpus = 1", "cpus = 0"), "cpus must be finite and > 0"),
         (lambda s: s.replace("cpus = 1", "cpus = nan"), "cpus must be finite and > 0"),
         (lambda s: s.replace("[train]\n", "[train]\nstep_cost = nan\n"), "step_cost: must be a finite"),
-        (lambda s: s.replace("[train]\n", "[train]\nseed = 3\n"), "train\\] has unknown keys \\['seed'\\]"),
+        (lambda s: s.replace("[train]\n", "[train]\nseed = 3\n"), "--seed is the sweep's own"),
         (lambda s: s + "\n[[", "not valid TOML"),
         (lambda s: s.replace('["sim"]', '["a/look.yaml", "b/look.yaml"]'), "share the folder"),
         (lambda s: s.replace('"sim", "synthetic"]', '"realistic~*", "realistic~lighting"]'), "ting twice"),
@@ -308,3 +312,25 @@ def test_bench_sweep_refuses_zero_rounds() -> None:
 
     with pytest.raises(ValueError, match="rounds"):
         bench_sweep(BenchSweepConfig(rounds=0))
+
+
+def test_train_takes_the_command_lines_syntax_as_a_table_or_a_string(tmp_path: Path) -> None:
+    table = load_sweep(_sweep_file(tmp_path))
+    path = tmp_path / "as-string.toml"
+    text = _sweep_file(tmp_path).read_text()
+    top, resources = (
+        text[: text.index("[resources]")],
+        text[text.index("[resources]") : text.index("[train]")],
+    )
+    path.write_text(
+        top + 'train = "--image-size 40 --eval-every 200 --eval-episodes 2 --checkpoint-every 100 '
+        "--dqn.learning-starts 50 --dqn.buffer-size 600 --dqn.batch-size 16 "
+        '--dqn.target-update-interval 50"\n' + resources
+    )
+    assert load_sweep(path).train == table.train
+    assert table.train["dqn"]["batch_size"] == 16 and table.train["image_size"] == 40
+    path.write_text(top + 'train = "--dqn.double false --reward progress"\n' + resources)
+    with pytest.raises(SweepError, match=r"\[train\]: "):
+        load_sweep(path)  # a flag takes no value: refused in one line, as reach train refuses it
+    path.write_text(top + resources + "[train.dqn]\ndouble = false\n")
+    assert load_sweep(path).train == {"dqn": {"double": False}}
