@@ -76,7 +76,7 @@ except ModuleNotFoundError:  # Python 3.10
 from reach.cores import machine_cores
 from reach.io import atomic_write_json
 from reach.progress import progress_bar
-from reach.runs.config import AGENT_CONFIGS, TrainConfig
+from reach.runs.config import AGENT_CONFIGS, TrainConfig, changed_fields, option_args
 from reach.runs.rundir import RunDir
 from reach.training.loop import train
 from reach.training.resume import is_finished
@@ -208,25 +208,6 @@ def _domains(path: Path, data: dict[str, Any], key: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def table_args(table: dict[str, Any], prefix: str = "") -> list[str]:
-    """A ``[train]`` table as ``reach train`` options: ``key = value`` as ``--key value``,
-    ``[train.dqn]``'s keys as ``--dqn.key``, true and false as ``--key`` and ``--no-key``, a
-    list as its values in a row. tyro then reads them as it reads the command line."""
-    args: list[str] = []
-    for key, value in table.items():
-        name = f"{prefix}{key}".replace("_", "-")
-        if isinstance(value, dict):
-            args += table_args(value, f"{prefix}{key}.")
-        elif isinstance(value, bool):
-            head, _, tail = name.rpartition(".")
-            args.append(f"--{name}" if value else f"--{head + '.' if head else ''}no-{tail}")
-        elif isinstance(value, list):
-            args += [f"--{name}", *(str(v) for v in value)]
-        else:
-            args += [f"--{name}", str(value)]
-    return args
-
-
 def _tyro_message(text: str) -> str:
     """The one line that says what is wrong in tyro's boxed error."""
     lines = [line.strip() for line in text.splitlines() if line.strip().strip("-─━ ")]
@@ -322,7 +303,7 @@ def _train_overrides(path: Path, data: dict[str, Any]) -> dict[str, Any]:
     if isinstance(given, str):
         args = shlex.split(given)
     elif isinstance(given, dict):
-        args = table_args(given)
+        args = option_args(given)  # tyro reads them as it reads the command line
     else:
         raise _fail(path, f"[train] must be a table or a string of reach train options, got {given!r}")
     for arg in args:
@@ -338,21 +319,7 @@ def _train_overrides(path: Path, data: dict[str, Any]) -> dict[str, Any]:
             cfg = tyro.cli(TrainConfig, args=["--out", "unused", *args], prog="[train]")
     except SystemExit:
         raise _fail(path, f"[train]: {_tyro_message(text.getvalue())}") from None
-    default = TrainConfig(out=Path("unused"))
-    train: dict[str, Any] = {}
-    for f in dataclasses.fields(TrainConfig):
-        value, base = getattr(cfg, f.name), getattr(default, f.name)
-        if f.name in AGENT_CONFIGS:
-            changed = {
-                g.name: getattr(value, g.name)
-                for g in dataclasses.fields(value)
-                if getattr(value, g.name) != getattr(base, g.name)
-            }
-            if changed:
-                train[f.name] = changed
-        elif f.name != "out" and value != base:
-            train[f.name] = value
-    return train
+    return changed_fields(cfg, TrainConfig(out=Path("unused")))
 
 
 def _check_trials(path: Path, spec: SweepSpec) -> None:

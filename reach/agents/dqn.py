@@ -173,13 +173,6 @@ class DQN:
         if cfg.input_norm and not self.images:
             raise ValueError("dqn.input_norm: standardizes images; this env observes vectors")
         self.aux_dim = cfg.aux_dim(n_joints)
-        # What the training loop asks of an agent (DDPG answers the same three).
-        self.gradient_steps = cfg.gradient_steps
-        """Gradient steps per update."""
-        self.aux_links = cfg.aux_links
-        """Whether the auxiliary labels include the links' points."""
-        self.pretrains = cfg.pretrain_episodes > 0
-        """Whether a supervised start fits the auxiliary head before RL."""
         self.q = QNetwork(obs_space, self.n_actions, cfg, self.aux_dim).to(device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         # The averaged weights that the greedy policy acts with (``ema_tau``), else the online net.
@@ -341,6 +334,22 @@ class DQN:
             for i in range(0, len(frames), chunk)
         ]
         return np.concatenate(out) if out else np.zeros((0, self.aux_dim), np.float32)
+
+    # What the training loop asks of an agent (DDPG answers the same three).
+    @property
+    def gradient_steps(self) -> int:
+        """Gradient steps per update."""
+        return self.cfg.gradient_steps
+
+    @property
+    def aux_links(self) -> bool:
+        """Whether the auxiliary labels include the links' points."""
+        return self.cfg.aux_links
+
+    @property
+    def pretrains(self) -> bool:
+        """Whether a supervised start fits the auxiliary head before RL."""
+        return self.cfg.pretrain_episodes > 0
 
     def state_dict(self) -> dict:
         """Everything needed to continue exactly: networks, optimiser, counters, RNG."""

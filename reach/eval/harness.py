@@ -199,7 +199,7 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
         "domains": domains,
     }
     partial = Partial(cfg.out.with_name(cfg.out.name + ".partial.jsonl"), identity, len(units))
-    results = _play(cfg, partial, args)
+    results = _play(cfg, partial, args, total=len(seeds) * len(domains))
     per_domain: dict[str, list[dict[str, Any]]] = {d: [] for d in domains}
     for (domain, _), records in zip(units, results, strict=True):
         per_domain[domain].extend(records)
@@ -219,12 +219,15 @@ def evaluate_run(cfg: EvalConfig) -> dict[str, Any]:
     return out
 
 
-def _play(cfg: EvalConfig, partial: Partial, args: list[tuple[Any, ...]]) -> list[list[dict[str, Any]]]:
+def _play(
+    cfg: EvalConfig, partial: Partial, args: list[tuple[Any, ...]], total: int
+) -> list[list[dict[str, Any]]]:
     """Every unit's episode records, in unit order (independent of scheduling): those the
-    partial file kept, then the rest, in worker processes when there are several."""
+    partial file kept, then the rest, in worker processes when there are several; ``total``
+    episodes in all, for the progress bar."""
     done = partial.load()
     bar = progress_bar(
-        total=sum(len(a[4]) for a in args),  # every unit's episode seeds
+        total=total,
         initial=sum(len(r) for r in done.values()),
         desc="eval",
         unit="ep",

@@ -16,6 +16,7 @@ import io
 import json
 import re
 import stat
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -145,12 +146,14 @@ def policy_names(keys: list[tuple[str, str, str, str]]) -> dict[tuple[str, str, 
     for key in keys:
         seen.setdefault(key[:3], set()).add(key[3])
     names: dict[tuple[str, str, str, str], str] = {}
+    used: Counter[tuple[str, str, str]] = Counter()
     for key in keys:
         steps = json.loads(key[3]).get("steps")
         many = len(seen[key[:3]]) > 1 and steps is not None
         name = f"{key[0]}, {steps:,} steps" if many else key[0]
-        twins = sum(1 for k, n in names.items() if n.split(" [")[0] == name and k[1:3] == key[1:3])
-        names[key] = f"{name} [{twins + 1}]" if twins else name  # other settings, same steps
+        used[name, key[1], key[2]] += 1
+        count = used[name, key[1], key[2]]
+        names[key] = f"{name} [{count}]" if count > 1 else name  # other settings, same steps
     return names
 
 

@@ -315,3 +315,37 @@ def agent_config_from(config: dict[str, Any]) -> DQNConfig | DDPGConfig:
     name = config["agent"]
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in config[name].items()}
     return AGENT_CONFIGS[name](**values)
+
+
+def changed_fields(cfg: Any, default: Any) -> dict[str, Any]:
+    """The fields of the dataclass ``cfg`` that differ from ``default``, in field order; a
+    nested configuration as a dict of what differs in it (left out when nothing does)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cfg):
+        value, base = getattr(cfg, f.name), getattr(default, f.name)
+        if dataclasses.is_dataclass(value):
+            inner = changed_fields(value, base)
+            if inner:
+                out[f.name] = inner
+        elif value != base:
+            out[f.name] = value
+    return out
+
+
+def option_args(table: dict[str, Any], prefix: str = "") -> list[str]:
+    """``reach train`` options that set ``table``'s fields: ``key = value`` as ``--key
+    value``, a nested dict under ``dqn`` as ``--dqn.key``, true and false as ``--key`` and
+    ``--no-key``, a list or tuple as its values in a row (what tyro reads back)."""
+    args: list[str] = []
+    for key, value in table.items():
+        name = f"{prefix}{key}".replace("_", "-")
+        if isinstance(value, dict):
+            args += option_args(value, f"{prefix}{key}.")
+        elif isinstance(value, bool):
+            head, _, tail = name.rpartition(".")
+            args.append(f"--{name}" if value else f"--{head + '.' if head else ''}no-{tail}")
+        elif isinstance(value, (list, tuple)):
+            args += [f"--{name}", *(str(v) for v in value)]
+        else:
+            args += [f"--{name}", str(value)]
+    return args

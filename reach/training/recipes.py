@@ -18,7 +18,7 @@ from typing import Any
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
 from reach.agents.transfer import TransferConfig
-from reach.runs.config import TrainConfig
+from reach.runs.config import TrainConfig, changed_fields, option_args
 
 # Fields a recorded command set that do not change what a run learns (how many checkpoints it
 # keeps on disk); the recipes leave them at the defaults.
@@ -54,28 +54,12 @@ RUN = Path("RUN")
 """The placeholder folder of a recipe's configuration."""
 
 
-def flags(cfg: Any, default: Any, prefix: str = "") -> list[str]:
+def flags(cfg: TrainConfig, default: TrainConfig) -> list[str]:
     """The command-line options that turn ``default`` into ``cfg`` (nested configurations as
     ``--dqn.name``), in field order; the fields that do not change what a run learns
     (:data:`BOOKKEEPING`) and the seed are left out."""
-    out: list[str] = []
-    for f in dataclasses.fields(cfg):
-        value, base = getattr(cfg, f.name), getattr(default, f.name)
-        if not prefix and f.name in (*BOOKKEEPING, "seed"):
-            continue
-        if dataclasses.is_dataclass(value):
-            out += flags(value, base, f"{prefix}{f.name}.")
-            continue
-        if value == base:
-            continue
-        name = f.name.replace("_", "-")
-        if isinstance(value, bool):
-            out.append(f"--{prefix}{name}" if value else f"--{prefix}no-{name}")
-        elif isinstance(value, (tuple, list)):
-            out += [f"--{prefix}{name}", *(str(v) for v in value)]
-        else:
-            out += [f"--{prefix}{name}", str(value)]
-    return out
+    changed = changed_fields(cfg, default)
+    return option_args({k: v for k, v in changed.items() if k not in (*BOOKKEEPING, "seed")})
 
 
 def _bookkeeping_defaults() -> dict[str, Any]:
