@@ -33,40 +33,30 @@ The values of ``wood`` (the ``realistic`` table) and the unseen rooms' texture k
 
 from __future__ import annotations
 
-from reach.vision.appearance import (
-    ALL_SHAPES,
-    AppearanceSpec,
-    CameraSpec,
-    ColorsSpec,
-    DistractorSpec,
-    EffectsSpec,
-    LightingSpec,
-    MaterialSpec,
-    TextureSpec,
-    span,
-)
+from reach.vision import appearance as parts
+from reach.vision.appearance import AppearanceSpec, span
 
 ANY_COLOR = span((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
 TRAINING_KINDS: tuple[str, ...] = ("solid", "checker", "gradient", "noise", "stripes", "photo")
 
 
-def _surface() -> TextureSpec:
-    return TextureSpec(kinds=TRAINING_KINDS, color1=ANY_COLOR, color2=ANY_COLOR, scale=span(0.02, 0.5))
+def _surface() -> parts.TextureSpec:
+    return parts.TextureSpec(kinds=TRAINING_KINDS, color1=ANY_COLOR, color2=ANY_COLOR, scale=span(0.02, 0.5))
 
 
 BROAD = AppearanceSpec(
     name="randomized-broad",
-    colors=ColorsSpec(
+    colors=parts.ColorsSpec(
         link1=ANY_COLOR, link2=ANY_COLOR, link3=ANY_COLOR, joints=ANY_COLOR, base=ANY_COLOR, target=ANY_COLOR
     ),
     table_texture=_surface(),
     background_texture=_surface(),
-    arm_material=MaterialSpec(specular=span(0.0, 1.0), shininess=span(0.0, 1.0)),
-    table_material=MaterialSpec(
+    arm_material=parts.MaterialSpec(specular=span(0.0, 1.0), shininess=span(0.0, 1.0)),
+    table_material=parts.MaterialSpec(
         specular=span(0.0, 1.0), shininess=span(0.0, 1.0), reflectance=span(0.0, 0.2)
     ),
-    background_material=MaterialSpec(specular=span(0.0, 1.0), shininess=span(0.0, 1.0)),
-    lighting=LightingSpec(
+    background_material=parts.MaterialSpec(specular=span(0.0, 1.0), shininess=span(0.0, 1.0)),
+    lighting=parts.LightingSpec(
         count=(1, 3),
         pos_offset=span((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
         dir_offset=span((-0.5, -0.5, -0.5), (0.5, 0.5, 0.5)),
@@ -79,14 +69,16 @@ BROAD = AppearanceSpec(
         shadow_chance=0.5,
         shadow_size=128,
     ),
-    camera=CameraSpec(
+    camera=parts.CameraSpec(
         pos_offset=span((-0.2, -0.2, -0.3), (0.2, 0.2, 0.3)),
         rot_offset=span((-10.0, -10.0, -10.0), (10.0, 10.0, 10.0)),
         fovy=span(40.0, 65.0),
         keep_in_view=True,
     ),
-    distractors=DistractorSpec(count=(0, 4), shapes=ALL_SHAPES, size=span(0.02, 0.12), color=ANY_COLOR),
-    effects=EffectsSpec(
+    distractors=parts.DistractorSpec(
+        count=(0, 4), shapes=parts.ALL_SHAPES, size=span(0.02, 0.12), color=ANY_COLOR
+    ),
+    effects=parts.EffectsSpec(
         brightness=span(-0.15, 0.15),
         contrast=span(0.7, 1.4),
         gamma=span(0.7, 1.5),

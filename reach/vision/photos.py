@@ -76,16 +76,16 @@ def load_photo(name: str) -> np.ndarray:
 def photo_texture(
     names: tuple[str, ...],
     size: tuple[int, int],
-    color1: np.ndarray,
-    color2: np.ndarray,
+    colors: tuple[np.ndarray, np.ndarray],
     scale: float,
     rng: np.random.Generator,
 ) -> np.ndarray:
     """A ``size`` crop of one of ``names`` as float RGB in [0, 1]: a square whose side is
     ``2 * scale`` of the photo's shorter side (10% to all of it), at a random place, turned
-    by a multiple of 90 degrees and maybe mirrored, then recoloured: its brightness mapped
-    from ``color1`` (dark) to ``color2`` (light), or, in a third of the draws, its own
-    colours tinted by ``0.5 + color1``."""
+    by a multiple of 90 degrees and maybe mirrored, then recoloured by ``colors`` (dark,
+    light): its brightness mapped from the dark one to the light one, or, in a third of the
+    draws, its own colours tinted by ``0.5 + dark``."""
+    color1, color2 = colors
     photo = load_photo(names[int(rng.integers(len(names)))])
     short = min(photo.shape[:2])
     side = int(np.clip(2 * scale, 0.1, 1.0) * short)

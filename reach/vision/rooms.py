@@ -28,20 +28,8 @@ from reach.sim.physics import ArmPhysics
 from reach.sim.registry import get_task
 from reach.sim.render import MujocoRenderer, RenderSettings
 from reach.sim.task import sample_episode
-from reach.vision.appearance import (
-    ALL_SHAPES,
-    AppearanceSpec,
-    CameraSpec,
-    ColorsSpec,
-    DistractorSpec,
-    EffectsSpec,
-    LightingSpec,
-    MaterialSpec,
-    Sampled,
-    TextureSpec,
-    fixed,
-    sample,
-)
+from reach.vision import appearance as parts
+from reach.vision.appearance import AppearanceSpec, Sampled, fixed, sample
 from reach.vision.apply import ModelHandles
 from reach.vision.rule import RULE_IMAGE_SIZE, RULE_TRIES, ContrastProbe, RuleError, colour_breaks
 
@@ -160,7 +148,7 @@ def draw_room(generator: RoomGenerator, index: int, rng: np.random.Generator) ->
     warmth = rng.uniform(-0.15, 0.15)  # warm (positive) or cool light
     strength = rng.uniform(0.4, 0.9)
     diffuse = np.clip(strength * np.array([1 + warmth, 1.0, 1 - warmth]), 0.0, 1.0)
-    colors = ColorsSpec(
+    colors = parts.ColorsSpec(
         link1=fixed(*link1),
         link2=fixed(*link2),
         link3=fixed(*link3),
@@ -171,14 +159,16 @@ def draw_room(generator: RoomGenerator, index: int, rng: np.random.Generator) ->
     background = _surface(generator, rng, pick)
     arm_material, table_material = _material(rng, 0.8), _material(rng, 0.5)
     lighting = _lighting(rng, lights, diffuse)
-    camera = CameraSpec(
+    camera = parts.CameraSpec(
         pos_offset=fixed(*np.clip(rng.normal(0.0, [0.05, 0.05, 0.08]), -0.15, 0.15).tolist()),
         rot_offset=fixed(*np.clip(rng.normal(0.0, 3.0, 3), -7.0, 7.0).tolist()),
         fovy=fixed(float(rng.uniform(44.0, 56.0))),
     )
-    distractors = DistractorSpec(
+    distractors = parts.DistractorSpec(
         count=(n := int(rng.integers(0, 5)), n),
-        shapes=tuple(ALL_SHAPES[i] for i in sorted(rng.choice(len(ALL_SHAPES), 2, replace=False))),
+        shapes=tuple(
+            parts.ALL_SHAPES[i] for i in sorted(rng.choice(len(parts.ALL_SHAPES), 2, replace=False))
+        ),
         size=fixed(float(rng.uniform(0.03, 0.09))),
         color=fixed(*pick()),
     )
@@ -198,22 +188,22 @@ def draw_room(generator: RoomGenerator, index: int, rng: np.random.Generator) ->
 
 def _surface(
     generator: RoomGenerator, rng: np.random.Generator, pick: Callable[[], tuple[float, ...]]
-) -> TextureSpec:
+) -> parts.TextureSpec:
     """A table or background texture of one of the generator's kinds in palette colours."""
     kind = generator.kinds[int(rng.integers(len(generator.kinds)))]
-    return TextureSpec(
+    return parts.TextureSpec(
         kinds=(kind,), color1=fixed(*pick()), color2=fixed(*pick()), scale=fixed(float(rng.uniform(0.1, 0.3)))
     )
 
 
-def _material(rng: np.random.Generator, high: float) -> MaterialSpec:
-    return MaterialSpec(
+def _material(rng: np.random.Generator, high: float) -> parts.MaterialSpec:
+    return parts.MaterialSpec(
         specular=fixed(float(rng.uniform(0, high))), shininess=fixed(float(rng.uniform(0, high)))
     )
 
 
-def _lighting(rng: np.random.Generator, lights: int, diffuse: np.ndarray) -> LightingSpec:
-    return LightingSpec(
+def _lighting(rng: np.random.Generator, lights: int, diffuse: np.ndarray) -> parts.LightingSpec:
+    return parts.LightingSpec(
         count=(lights, lights),
         pos_offset=fixed(*rng.uniform(-0.6, 0.6, 3).tolist()),
         dir_offset=fixed(*rng.uniform(-0.25, 0.25, 3).tolist()),
@@ -225,8 +215,8 @@ def _lighting(rng: np.random.Generator, lights: int, diffuse: np.ndarray) -> Lig
     )
 
 
-def _effects(rng: np.random.Generator) -> EffectsSpec:
-    return EffectsSpec(
+def _effects(rng: np.random.Generator) -> parts.EffectsSpec:
+    return parts.EffectsSpec(
         brightness=fixed(float(rng.uniform(-0.08, 0.08))),
         contrast=fixed(float(rng.uniform(0.85, 1.2))),
         gamma=fixed(float(rng.uniform(0.85, 1.25))),

@@ -63,7 +63,7 @@ def make_texture(
     c2 = np.asarray(color2, dtype=np.float32)
     if kind in ("photo", "photo-held-out", "photo-validation"):
         names = {"photo": TRAINING_PHOTOS, "photo-held-out": HELD_OUT_PHOTOS}.get(kind, VALIDATION_PHOTOS)
-        return (photo_texture(names, size, c1, c2, scale, rng).clip(0, 1) * 255).round().astype(np.uint8)
+        return (photo_texture(names, size, (c1, c2), scale, rng).clip(0, 1) * 255).round().astype(np.uint8)
     mixes = {**_TRAINING_MIXES, **_HELD_OUT_MIXES, **_VALIDATION_MIXES}
     if kind not in mixes:
         raise ValueError(f"texture kind: unknown {kind!r}; valid: {', '.join(TEXTURE_KINDS)}")
