@@ -20,16 +20,16 @@ from reach.bench.soak import BenchSoakConfig
 from reach.bench.sweep import BenchSweepConfig
 from reach.bench.train import BenchTrainConfig
 from reach.classic import ClassicConfig
-from reach.demo import DemoConfig
 from reach.eval.compare import CompareConfig
 from reach.eval.harness import EvalConfig
 from reach.eval.record import RecordConfig
 from reach.eval.report import ReportConfig
+from reach.experiments.demo import DemoConfig
+from reach.experiments.study import StudyConfig
+from reach.experiments.sweep import SweepConfig
 from reach.lifetime import RunStoppedError, WorkerError
 from reach.pretrained import PretrainedConfig
 from reach.runs.config import TrainConfig
-from reach.study import StudyConfig
-from reach.sweep import SweepConfig
 from reach.training.recipes import AGENTS, parse_agent, parse_recipe, recipes_help
 from reach.vision.frames import FramesConfig
 
@@ -78,14 +78,14 @@ RUNNERS: dict[type, str] = {
     BenchSweepConfig: "reach.bench.sweep:run",
     BenchSoakConfig: "reach.bench.soak:run",
     FramesConfig: "reach.vision.frames:run",
-    DemoConfig: "reach.demo:run",
+    DemoConfig: "reach.experiments.demo:run",
     TrainConfig: "reach.training.loop:train",
     EvalConfig: "reach.eval.harness:evaluate_run",
     RecordConfig: "reach.eval.record:record_run",
     ReportConfig: "reach.eval.report:write_report",
     CompareConfig: "reach.eval.compare:run",
-    StudyConfig: "reach.study:run_study",
-    SweepConfig: "reach.sweep:run_sweep",
+    StudyConfig: "reach.experiments.study:run_study",
+    SweepConfig: "reach.experiments.sweep:run_sweep",
     ClassicConfig: "reach.classic:run",
     PretrainedConfig: "reach.pretrained:run",
 }

@@ -59,11 +59,11 @@ LAYERS = (
     ("agents",),
     ("runs",),
     ("training", "eval"),
-    ("study", "sweep", "demo", "bench", "classic"),
+    ("experiments", "bench", "classic"),
     ("cli",),
 )
 """The packages of reach/, lowest first (docs/ARCHITECTURE.md, "Layers"): a package imports
-only those on lower floors; the orchestrators (study, sweep, demo, bench, classic) also each
+only those on lower floors; the orchestrators (experiments: study, sweep, demo; bench, classic) also each
 other."""
 SIDE_BY_SIDE = {"training", "eval"}
 """Packages of one floor that import neither each other."""

@@ -18,8 +18,17 @@ from pathlib import Path
 
 import pytest
 
+from reach.experiments.sweep import (
+    SweepConfig,
+    SweepError,
+    Trial,
+    load_sweep,
+    run_sweep,
+    run_trial,
+    train_config,
+    trials,
+)
 from reach.runs.checkpoint import load_checkpoint
-from reach.sweep import SweepConfig, SweepError, Trial, load_sweep, run_sweep, run_trial, train_config, trials
 
 ray = pytest.importorskip("ray")
 

@@ -20,8 +20,8 @@ from pathlib import Path
 
 from reach.bench.common import machine, median_of_rounds
 from reach.cores import machine_cores
+from reach.experiments.sweep import Resources, SweepConfig, load_sweep, run_sweep, run_trial, trials
 from reach.io import atomic_write_json
-from reach.sweep import Resources, SweepConfig, load_sweep, run_sweep, run_trial, trials
 
 GRID_TOML = """agents = ["dqn"]
 tasks = ["{task}"]

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from reach import study
 from reach.agents.ddpg import DDPGConfig
 from reach.agents.dqn import DQNConfig
 from reach.agents.transfer import POLICIES, TransferConfig
-from reach.study import StudyConfig, run_study
+from reach.experiments import study
+from reach.experiments.study import StudyConfig, run_study
 
 TINY_TRANSFER = TransferConfig(
     rooms=4,

@@ -97,7 +97,7 @@ class SweepConfig:
     """Run a grid of trials (agents x tasks x train domains x seeds) on Ray: train, then evaluate each."""
 
     config: Path
-    """Sweep file (TOML; see reach.sweep for the keys)."""
+    """Sweep file (TOML; see reach.experiments.sweep for the keys)."""
     out: Path
     """Sweep folder: one run directory per trial, plus sweep.json."""
     address: str | None = None

@@ -25,8 +25,8 @@ from reach.bench.env import BenchEnvConfig
 from reach.bench.env import run as bench_env
 from reach.eval.harness import EvalConfig, evaluate_run
 from reach.eval.report import ReportConfig, collect, findings, write_report
+from reach.experiments.study import record_worst
 from reach.pretrained import PREFIX, available
-from reach.study import record_worst
 from reach.vision.domains import domain_names
 from reach.vision.frames import FramesConfig
 from reach.vision.frames import run as frames
