@@ -93,13 +93,13 @@ def _metrics(run: Path) -> list[dict]:
             lambda s: s.replace("image_size = 40", "image_size = 'big'"),
             "\\[train\\]: Error parsing --image-size",
         ),
-        (lambda s: s.replace("[train]\n", "[train]\nstep_cost = 'x'\n"), "Error parsing --step-cost"),
+        (lambda s: s.replace("[train]\n", "[train]\ntime_limit = 'x'\n"), "Error parsing --time-limit"),
         (lambda s: s.replace("[train]\n", "[train]\nreward = 1\n"), "--reward"),
         (lambda s: s.replace("batch_size = 16", "batch_size = 16\nlr = 1"), "Unrecognized options: --dqn.lr"),
         (lambda s: s.replace("batch_size = 16", "batch_size = 6000"), "batch_size"),
         (lambda s: s.replace("cpus = 1", "cpus = 0"), "cpus must be finite and > 0"),
         (lambda s: s.replace("cpus = 1", "cpus = nan"), "cpus must be finite and > 0"),
-        (lambda s: s.replace("[train]\n", "[train]\nstep_cost = nan\n"), "step_cost: must be a finite"),
+        (lambda s: s.replace("[train]\n", "[train]\ntime_limit = nan\n"), "time_limit: must be a finite"),
         (lambda s: s.replace("[train]\n", "[train]\nseed = 3\n"), "--seed is the sweep's own"),
         (lambda s: s + "\n[[", "not valid TOML"),
         (lambda s: s.replace('["sim"]', '["a/look.yaml", "b/look.yaml"]'), "share the folder"),
@@ -132,10 +132,11 @@ def test_base_tilde_star_expands_as_in_reach_eval_and_names_each_trial_apart(tmp
 
 def test_optional_train_options_reach_each_trial(tmp_path: Path) -> None:
     path = _sweep_file(tmp_path)
-    path.write_text(path.read_text().replace("[train]\n", "[train]\nstep_cost = 0.1\nreward = 'progress'\n"))
+    text = path.read_text().replace("[train]\n", "[train]\ndemo_fraction = 0.1\nreward = 'progress'\n")
+    path.write_text(text)
     spec = load_sweep(path)
     cfg = train_config(spec, trials(spec)[0], tmp_path / "run")
-    assert (cfg.step_cost, cfg.idle_penalty, cfg.reward) == (0.1, None, "progress")
+    assert (cfg.demo_fraction, cfg.connect, cfg.reward) == (0.1, None, "progress")
 
 
 def _one_step_trial(tmp_path: Path) -> tuple[dict, dict, Path]:

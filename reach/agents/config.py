@@ -55,8 +55,6 @@ class AgentConfig(EncoderConfig):
     """Target-network update weight: 1 copies, below 1 averages (Polyak)."""
     hidden: int = 256
     """Units of the hidden layers of the heads."""
-    shift_pad: int = 0
-    """DrQ's random-shift augmentation of image batches by up to this many pixels (0: off)."""
     # after the n-th update ema = (1 - w) * ema + w * online, with w = max(ema_tau, 1 / n)
     ema_tau: float = 0.0
     """Act greedily with a Polyak average of the online weights, this rate at least (0: off)."""
@@ -81,8 +79,6 @@ class AgentConfig(EncoderConfig):
             raise ValueError(f"{agent}.channels: three positive widths, got {self.channels}")
         if self.learning_starts < 0:
             raise ValueError(f"{agent}.learning_starts: must be >= 0, got {self.learning_starts}")
-        if self.shift_pad < 0:
-            raise ValueError(f"{agent}.shift_pad: must be >= 0, got {self.shift_pad}")
         if not 0 < self.tau <= 1:
             raise ValueError(f"{agent}.tau: in (0, 1], got {self.tau}")
         if not 0 <= self.ema_tau < 1:

@@ -39,7 +39,7 @@ class DDPGConfig(AgentConfig):
     tau: float = 0.01
     """Polyak weight of the target critic."""
     shift_pad: int = 4
-    """Random-shift augmentation pad (pixels; 0: off)."""
+    """DrQ's random-shift augmentation of image batches by up to this many pixels (0: off)."""
     std_start: float = 1.0
     """Exploration noise std at the start of the schedule."""
     std_end: float = 0.1
@@ -54,6 +54,8 @@ class DDPGConfig(AgentConfig):
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
         self.validate_shared("ddpg")
+        if self.shift_pad < 0:
+            raise ValueError(f"ddpg.shift_pad: must be >= 0, got {self.shift_pad}")
         for name in ("std_steps", "feature_dim"):
             if getattr(self, name) < 1:
                 raise ValueError(f"ddpg.{name}: must be at least 1, got {getattr(self, name)}")

@@ -19,7 +19,6 @@ from reach.agents.config import AgentConfig
 from reach.agents.encoders import is_image_space
 from reach.agents.replay import Batch
 from reach.agents.runtime import adam, linear_schedule, soft_update, update_average
-from reach.vision.augment import random_shift_hwc
 
 
 @dataclass(frozen=True)
@@ -210,9 +209,6 @@ class DQN:
         dev = self.device
         obs = torch.as_tensor(batch.obs, device=dev)
         next_obs = torch.as_tensor(batch.next_obs, device=dev)
-        if self.images:
-            obs = random_shift_hwc(obs, self.cfg.shift_pad, self.torch_gen)
-            next_obs = random_shift_hwc(next_obs, self.cfg.shift_pad, self.torch_gen)
         action = torch.as_tensor(batch.action, device=dev).long()
         target = self._td_target(obs, next_obs, action, batch)
         loss, stats = self._losses(obs, action, target, batch)
@@ -310,8 +306,6 @@ class DQN:
         for i in range(updates):
             idx = torch.randint(len(frames), (self.cfg.batch_size,), generator=self.torch_gen)
             x = x_all[idx].to(self.device)
-            if self.images:
-                x = random_shift_hwc(x, self.cfg.shift_pad, self.torch_gen)
             loss = F.mse_loss(self.q.aux(self.q.encoder(x)), y_all[idx].to(self.device))
             optimizer.zero_grad(set_to_none=True)
             loss.backward()

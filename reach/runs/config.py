@@ -21,7 +21,7 @@ from reach.agents.runtime import pick_device
 from reach.agents.transfer import TransferConfig
 from reach.cores import usable_cores
 from reach.sim import get_task, make_env
-from reach.sim.task import ARM_REWARD_TERMS, ArmTaskConfig
+from reach.sim.task import ArmTaskConfig
 from reach.vision.domains import check_domain
 
 AGENT_KEYS = (
@@ -33,7 +33,6 @@ AGENT_KEYS = (
     "frame_stack",
     "action_repeat",
     "reward",
-    *ARM_REWARD_TERMS,
     "seed",
     "steps",
 )
@@ -95,10 +94,6 @@ class TrainConfig:
     """dm_control tasks: control steps per env step (default: the task's preset, 2)."""
     reward: Literal["dense", "progress", "sparse", "dmc"] | None = None
     """Reward kind (default: the task's preset; see reach.sim.task)."""
-    step_cost: float | None = None
-    """Arm tasks: reward subtracted on every step; default: the task's preset (0)."""
-    idle_penalty: float | None = None
-    """Arm tasks: reward subtracted on a step that moves no joint; default: the preset's (0)."""
     demo_fraction: float = 0.0
     """Arm tasks: share of training episodes the scripted planner acts in, on the true state."""
     num_envs: int = 1
@@ -162,9 +157,6 @@ class TrainConfig:
         if self.keep_checkpoints < 0 or self.sample_frames < 0 or self.pretrain_workers < 0:
             raise ValueError("keep_checkpoints, sample_frames and pretrain_workers must be >= 0")
         arm = isinstance(get_task(self.task).config, ArmTaskConfig)
-        for name in ARM_REWARD_TERMS:
-            if getattr(self, name) is not None and not arm:
-                raise ValueError(f"{name}: only for the arm tasks, not {self.task!r}")
         if self.action_repeat is not None and arm:  # its range is the task config's to check
             raise ValueError(
                 f"action_repeat: only for the dm_control tasks; {self.task!r} moves its joints "
@@ -259,7 +251,7 @@ def env_kwargs_from(config: dict[str, Any], domain: str) -> dict[str, Any]:
         "domain": domain,
         "image_size": config["image_size"],
     }
-    for name in ("reward", "action_repeat", *ARM_REWARD_TERMS):
+    for name in ("reward", "action_repeat"):
         if config.get(name) is not None:
             kwargs[name] = config[name]
     if config["frame_stack"] > 1:

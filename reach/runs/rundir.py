@@ -36,7 +36,7 @@ from typing import Any
 from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
 from reach.runs.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 """The version of config.json this code writes."""
 
 _V1_RUN_VALUES: dict[str, Any] = {"frame_stack": 1, "action_repeat": None}
@@ -65,6 +65,35 @@ which they changed nothing. A run that set one otherwise still loads and evaluat
 touches the greedy policy), but it cannot be resumed: this code would train it differently."""
 
 
+_V3_REMOVED: dict[str, dict[str, Any]] = {
+    "": {"step_cost": None, "idle_penalty": None},
+    "dqn": {"shift_pad": 0},
+}
+"""Switches that versions 1 to 3 had and version 4 dropped (measured to give nothing, used by
+no recipe; ``""`` holds the run's own fields), with the value at which they changed nothing:
+the arm's extra reward terms (a run that set one was trained on another reward, which
+evaluation does not read) and DQN's random shift (training only)."""
+
+
+def _drop_removed(config: dict[str, Any], removed_fields: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """``config`` without ``removed_fields``; a switch that was set away from its neutral
+    value is listed under ``removed``."""
+    config, removed = dict(config), dict(config.get("removed", {}))
+    for agent, fields in removed_fields.items():
+        if agent and not isinstance(config.get(agent), dict):
+            continue
+        kept = dict(config[agent]) if agent else config
+        for name, neutral in fields.items():
+            value = kept.pop(name, neutral)
+            if value != neutral:
+                removed[f"{agent}.{name}" if agent else name] = value
+        if agent:
+            config[agent] = kept
+    if removed:
+        config["removed"] = removed
+    return config
+
+
 def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
     """A configuration of any known schema version as the current version reads it. A run
     that set a removed switch is marked with ``removed`` (the switches and their values)."""
@@ -79,18 +108,9 @@ def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
         if agent in _V1_AGENT_VALUES and isinstance(config.get(agent, {}), dict):
             config[agent] = {**_V1_AGENT_VALUES[agent], **config.get(agent, {})}
     if version <= 2:
-        config = dict(config)
-        removed = {}
-        for agent, fields in _V2_REMOVED.items():
-            if isinstance(config.get(agent), dict):
-                kept = dict(config[agent])
-                for name, neutral in fields.items():
-                    value = kept.pop(name, neutral)
-                    if value != neutral:
-                        removed[f"{agent}.{name}"] = value
-                config[agent] = kept
-        if removed:
-            config["removed"] = removed
+        config = _drop_removed(config, _V2_REMOVED)
+    if version <= 3:
+        config = _drop_removed(config, _V3_REMOVED)
     return {**config, "schema_version": SCHEMA_VERSION}
 
 

@@ -356,9 +356,6 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path: Path) -> None:
         (["--task", "reach-9dof"], "valid: dmc-reacher-easy"),
         (["--domain", "mars"], "unknown domain"),
         (["--reward", "dmc"], "reward: one of dense, progress, sparse"),
-        (["--idle-penalty", "-1"], "idle_penalty: must be >= 0"),
-        (["--task", "dmc-reacher-easy", "--idle-penalty", "0.1"], "idle_penalty: only for the arm tasks"),
-        (["--task", "dmc-reacher-hard", "--step-cost", "0.1"], "step_cost: only for the arm tasks"),
         (["--action-repeat", "4"], "action_repeat: only for the dm_control tasks"),
         (["--task", "dmc-reacher-easy", "--action-repeat", "0"], "action_repeat: must be at least 1"),
         (["--frame-stack", "0"], "frame_stack: must be at least 1"),
@@ -690,9 +687,10 @@ def test_pretraining_frames_are_those_one_env_renders_for_any_number_of_workers(
 
 
 def test_a_version_2_run_with_a_removed_switch_evaluates_but_is_not_resumed(tmp_path: Path) -> None:
-    """Version 3 dropped ``dqn.freeze_encoder`` and ``dqn.lr_end_factor``: a run that set one
-    is still evaluated with its own network, and refused by name on --resume; a run that left
-    them at their neutral values resumes as before."""
+    """Version 3 dropped ``dqn.freeze_encoder`` and ``dqn.lr_end_factor``, version 4
+    ``step_cost``, ``idle_penalty`` and ``dqn.shift_pad``: a run that set one is still
+    evaluated with its own network, and refused by name on --resume; a run that left them at
+    their neutral values resumes as before."""
     from reach.runs.checkpoint import load_checkpoint, save_checkpoint
     from reach.runs.policy import load_agent
     from reach.sim import make_env
@@ -714,6 +712,15 @@ def test_a_version_2_run_with_a_removed_switch_evaluates_but_is_not_resumed(tmp_
         resume_state(again)
     config = migrate(changed, latest)
     assert "freeze_encoder" not in config["dqn"] and config["removed"] == {"dqn.freeze_encoder": True}
+    # version 4 dropped the arm's extra reward terms and DQN's random shift the same way
+    v3 = {**neutral, "schema_version": 3, "step_cost": 0.05, "idle_penalty": None}
+    v3["dqn"] = {k: v for k, v in neutral["dqn"].items() if k not in ("freeze_encoder", "lr_end_factor")}
+    v3["dqn"]["shift_pad"] = 4
+    save_checkpoint({**state, "config": v3}, latest)
+    with pytest.raises(CheckpointError, match=r"--step-cost 0\.05, --dqn\.shift-pad 4.*not resumed"):
+        resume_state(again)
+    assert migrate(v3, latest)["removed"] == {"step_cost": 0.05, "dqn.shift_pad": 4}
+    assert "step_cost" not in migrate(v3, latest) and "shift_pad" not in migrate(v3, latest)["dqn"]
     env = make_env("reach-3dof", obs_mode="pixels", image_size=cfg.image_size)
     agent = load_agent(str(cfg.out), str(latest), config, env)
     obs, _ = env.reset(seed=0)

@@ -142,7 +142,7 @@ def test_a_second_writer_is_refused_naming_the_holder_and_changes_nothing(
 @pytest.mark.parametrize(
     ("flags", "field"),
     [
-        (["--step-cost", "nan"], "step_cost"),
+        (["--time-limit", "nan"], "time_limit"),
         (["--dqn.learning-rate", "inf"], "dqn.learning_rate"),
         (["--dqn.gamma", "nan"], "dqn.gamma"),
     ],
