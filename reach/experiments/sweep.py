@@ -280,10 +280,9 @@ def _resources(path: Path, data: dict[str, Any]) -> Resources:
     table = data.get("resources", {})
     if not isinstance(table, dict) or set(table) - {"cpus", "gpu"}:
         raise _fail(path, f"[resources] must be a table of cpus and gpu, got {table!r}")
-    values = {k: v for k, v in table.items()}
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values.values()):
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in table.values()):
         raise _fail(path, f"resources: cpus and gpu must be numbers, got {table!r}")
-    resources = Resources(**{k: float(v) for k, v in values.items()})
+    resources = Resources(**{k: float(v) for k, v in table.items()})
     if not (resources.cpus > 0 and resources.gpu >= 0 and math.isfinite(resources.cpus + resources.gpu)):
         raise _fail(path, f"resources: cpus must be finite and > 0, gpu finite and >= 0, got {resources}")
     return resources
@@ -293,7 +292,6 @@ def _train_overrides(path: Path, data: dict[str, Any]) -> dict[str, Any]:
     """What ``[train]`` sets (a table, with ``[train.AGENT]`` tables, or a string of ``reach
     train`` options as typed on the command line), read by tyro as the CLI reads it: the
     fields it changes from the defaults, agents' as ``{agent: {field: value}}``."""
-    import contextlib
     import io
     import shlex
 

@@ -85,7 +85,7 @@ def photo_texture(
     by a multiple of 90 degrees and maybe mirrored, then recoloured by ``colors`` (dark,
     light): its brightness mapped from the dark one to the light one, or, in a third of the
     draws, its own colours tinted by ``0.5 + dark``."""
-    color1, color2 = colors
+    dark, bright = (np.asarray(c, dtype=np.float32) for c in colors)
     photo = load_photo(names[int(rng.integers(len(names)))])
     short = min(photo.shape[:2])
     side = int(np.clip(2 * scale, 0.1, 1.0) * short)
@@ -96,7 +96,6 @@ def photo_texture(
         crop = crop[:, ::-1]
     crop = cv2.resize(np.ascontiguousarray(crop), (size[1], size[0]), interpolation=cv2.INTER_AREA)
     if rng.random() < 1 / 3:
-        return np.clip(crop * (0.5 + np.asarray(color1, dtype=np.float32)), 0.0, 1.0)
+        return np.clip(crop * (0.5 + dark), 0.0, 1.0)
     light = crop @ np.array([0.299, 0.587, 0.114], dtype=np.float32)
-    c1, c2 = (np.asarray(c, dtype=np.float32) for c in (color1, color2))
-    return c1[None, None] * (1 - light[..., None]) + c2[None, None] * light[..., None]
+    return dark[None, None] * (1 - light[..., None]) + bright[None, None] * light[..., None]
