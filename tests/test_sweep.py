@@ -339,8 +339,8 @@ def test_train_takes_the_command_lines_syntax_as_a_table_or_a_string(tmp_path: P
     )
     assert load_sweep(path).train == table.train
     assert table.train["dqn"]["batch_size"] == 16 and table.train["image_size"] == 40
-    path.write_text(top + 'train = "--dqn.double false --reward progress"\n' + resources)
+    path.write_text(top + 'train = "--dqn.dueling false --reward progress"\n' + resources)
     with pytest.raises(SweepError, match=r"\[train\]: "):
         load_sweep(path)  # a flag takes no value: refused in one line, as reach train refuses it
-    path.write_text(top + resources + "[train.dqn]\ndouble = false\n")
-    assert load_sweep(path).train == {"dqn": {"double": False}}
+    path.write_text(top + resources + "[train.dqn]\ndueling = false\n")
+    assert load_sweep(path).train == {"dqn": {"dueling": False}}

@@ -1,7 +1,7 @@
 """DQN for discrete actions: double DQN (or Munchausen DQN, the default), dueling head,
 n-step returns, target network (hard copies or Polyak), epsilon schedule, Huber loss,
 gradient clipping; images through the keypoint encoder (the default) or the flattened conv
-encoder, optionally with DrQ-v2's LayerNorm trunk."""
+encoder."""
 
 from __future__ import annotations
 
@@ -33,54 +33,39 @@ class DQNConfig(AgentConfig):
     """Updates each time ``train_freq`` steps have passed."""
     target_update_interval: int = 500
     """Env steps between hard target-network copies (with ``tau`` 1)."""
-    eps_start: float = 1.0
-    """Exploration at step 0."""
     eps_end: float = 0.05
     """Exploration after the schedule."""
     eps_fraction: float = 0.1
     """Fraction of the run over which epsilon decays linearly."""
     max_grad_norm: float = 10.0
     """Gradient clipping (global norm)."""
-    double: bool = True
-    """Double-DQN targets (the online net picks, the target net scores), with munchausen_alpha 0."""
     dueling: bool = True
     """Dueling head: value plus mean-centred advantages."""
-    feature_dim: int = 0
-    """DrQ-v2's trunk (Linear to this size, LayerNorm, tanh) between encoder and head (0: none)."""
-    # the target adds alpha * clip(tau * log pi(a|s), clip, 0) for the action taken and
-    # bootstraps on the soft value of pi = softmax(Q_target / tau) (Vieillard et al. 2020)
+    # the target adds alpha * clip(tau * log pi(a|s), -1, 0) for the action taken and
+    # bootstraps on the soft value of pi = softmax(Q_target / tau) (Vieillard et al. 2020,
+    # whose lower clip of -1 this keeps)
     munchausen_alpha: float = 0.9
-    """Munchausen DQN's weight on the scaled log-policy of the action taken (0: off)."""
+    """Munchausen DQN's weight on the scaled log-policy of the action taken (0: double-DQN targets)."""
     munchausen_tau: float = 0.03
     """Munchausen entropy temperature."""
-    munchausen_clip: float = -1.0
-    """Lower clip of the Munchausen term ``tau * log pi``."""
     aux_links: bool = False
     """With aux_weight: also regress each link's direction (cosine and sine of its angle)."""
     pretrain_episodes: int = 0
     """Supervised start: fit encoder and aux head on this many rendered rooms first (0: off)."""
-    pretrain_frames: int = 15
-    """Frames per pretraining episode (at most)."""
     pretrain_updates: int = 6000
-    """Batches of the pretraining fit."""
-    pretrain_lr: float = 5e-4
-    """Adam step size of the pretraining fit (its own optimiser)."""
+    """Batches of the pretraining fit (its own Adam optimiser, at ``learning_rate``)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
         self.validate_shared("dqn")
-        for name in ("gradient_steps", "target_update_interval", "pretrain_frames", "pretrain_updates"):
+        for name in ("gradient_steps", "target_update_interval", "pretrain_updates"):
             if getattr(self, name) < 1:
                 raise ValueError(f"dqn.{name}: must be at least 1, got {getattr(self, name)}")
-        if self.feature_dim < 0:
-            raise ValueError(f"dqn.feature_dim: must be >= 0 (0: no trunk), got {self.feature_dim}")
         if not 0 <= self.munchausen_alpha < 1:
             raise ValueError(f"dqn.munchausen_alpha: in [0, 1), got {self.munchausen_alpha}")
         if not self.munchausen_tau > 0:
             raise ValueError(f"dqn.munchausen_tau: must be positive, got {self.munchausen_tau}")
-        if not self.munchausen_clip < 0:
-            raise ValueError(f"dqn.munchausen_clip: must be negative, got {self.munchausen_clip}")
-        for name in ("eps_start", "eps_end", "eps_fraction"):
+        for name in ("eps_end", "eps_fraction"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"dqn.{name}: in [0, 1], got {getattr(self, name)}")
         if self.aux_links and not self.aux_weight > 0:
@@ -95,8 +80,6 @@ class DQNConfig(AgentConfig):
             raise ValueError(
                 "dqn.pretrain_episodes: fits the auxiliary head's labels, which are off (dqn.aux_weight 0)"
             )
-        if not self.pretrain_lr > 0:
-            raise ValueError(f"dqn.pretrain_lr: must be positive, got {self.pretrain_lr}")
 
     def aux_dim(self, n_joints: int) -> int:
         """Width of this configuration's auxiliary labels for an arm of ``n_joints``."""
@@ -110,12 +93,6 @@ class QNetwork(nn.Module):
         super().__init__()
         self.encoder = cfg.make_encoder(obs_space)
         d = self.encoder.out_dim
-        self.trunk = nn.Identity()
-        if cfg.feature_dim > 0:
-            self.trunk = nn.Sequential(
-                nn.Linear(d, cfg.feature_dim), nn.LayerNorm(cfg.feature_dim), nn.Tanh()
-            )
-            d = cfg.feature_dim
         hidden = cfg.hidden
         self.advantage = nn.Sequential(nn.Linear(d, hidden), nn.ReLU(), nn.Linear(hidden, n_actions))
         self.value = (
@@ -131,11 +108,10 @@ class QNetwork(nn.Module):
 
     def head(self, features: torch.Tensor) -> torch.Tensor:
         """Q-values from the encoder's features."""
-        h = self.trunk(features)
-        adv = self.advantage(h)
+        adv = self.advantage(features)
         if self.value is None:
             return adv
-        return self.value(h) + adv - adv.mean(dim=1, keepdim=True)
+        return self.value(features) + adv - adv.mean(dim=1, keepdim=True)
 
 
 class DQN:
@@ -184,9 +160,9 @@ class DQN:
         self._last_target_step = 0
 
     def epsilon(self) -> float:
-        """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_fraction`` of the run."""
+        """Linear decay from 1 (all random) to ``eps_end`` over ``eps_fraction`` of the run."""
         frac = self.step / (self.cfg.eps_fraction * self.total_steps + 1e-9)
-        return linear_schedule(self.cfg.eps_start, self.cfg.eps_end, frac)
+        return linear_schedule(1.0, self.cfg.eps_end, frac)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, eval_mode: bool = False) -> np.ndarray:
@@ -227,12 +203,8 @@ class DQN:
             # passes, at about half the cost of two small ones.
             q_obs_target, next_q_target = self.q_target(torch.cat([obs, next_obs])).split(len(obs))
             return self._munchausen_target(q_obs_target, action, reward, discount, next_q_target)
-        next_q_target = self.q_target(next_obs)
-        if self.cfg.double:
-            best = self.q(next_obs).argmax(dim=1, keepdim=True)
-            next_v = next_q_target.gather(1, best).squeeze(1)
-        else:
-            next_v = next_q_target.max(dim=1).values
+        best = self.q(next_obs).argmax(dim=1, keepdim=True)
+        next_v = self.q_target(next_obs).gather(1, best).squeeze(1)
         return reward + discount * next_v
 
     def _losses(
@@ -278,7 +250,7 @@ class DQN:
         n-step next observations; with n-step returns the log-policy term is the first action's."""
         tau, alpha = self.cfg.munchausen_tau, self.cfg.munchausen_alpha
         log_pi = F.log_softmax(q_obs_target / tau, dim=1).gather(1, action[:, None]).squeeze(1)
-        bonus = alpha * (tau * log_pi).clamp(min=self.cfg.munchausen_clip, max=0.0)
+        bonus = alpha * (tau * log_pi).clamp(min=-1.0, max=0.0)
         next_log_pi = F.log_softmax(next_q_target / tau, dim=1)
         next_v = (next_log_pi.exp() * (next_q_target - tau * next_log_pi)).sum(dim=1)
         return reward + bonus + discount * next_v
@@ -300,7 +272,7 @@ class DQN:
                 f"got {len(frames)} frames and labels of shape {labels.shape}"
             )
         params = [*self.q.encoder.parameters(), *self.q.aux.parameters()]
-        optimizer = adam(params, lr=self.cfg.pretrain_lr)
+        optimizer = adam(params, lr=self.cfg.learning_rate)
         x_all, y_all = torch.from_numpy(frames), torch.from_numpy(labels)
         recent: list[float] = []
         for i in range(updates):

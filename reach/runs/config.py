@@ -20,6 +20,8 @@ from reach.agents.dqn import DQN, DQNConfig
 from reach.agents.runtime import pick_device
 from reach.agents.transfer import TransferConfig
 from reach.cores import usable_cores
+from reach.runs.checkpoint import CheckpointError
+from reach.runs.rundir import NETWORK_REMOVED
 from reach.sim import get_task, make_env
 from reach.sim.task import ArmTaskConfig
 from reach.vision.domains import check_domain
@@ -290,7 +292,12 @@ def build_agent(
 
 def agent_of_run(config: dict[str, Any], env: gym.Env) -> DQN | DDPG:
     """A fresh agent of a run's (migrated) configuration for ``env``'s spaces, on the CPU
-    (to load a checkpoint into: evaluation, recording, export)."""
+    (to load a checkpoint into: evaluation, recording, export). A run that set a removed
+    switch which shaped its network is refused by name: this code cannot rebuild it."""
+    gone = {k: v for k, v in config.get("removed", {}).items() if k in NETWORK_REMOVED}
+    if gone:
+        settings = ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in gone.items())
+        raise CheckpointError(f"this run's network was built with {settings}, which this reach no longer builds")
     return build_agent(
         agent_config_from(config),
         config["task"],

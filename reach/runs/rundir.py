@@ -36,7 +36,7 @@ from typing import Any
 from reach.io import atomic_write_json, atomic_write_npz, atomic_write_text
 from reach.runs.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 """The version of config.json this code writes."""
 
 _V1_RUN_VALUES: dict[str, Any] = {"frame_stack": 1, "action_repeat": None}
@@ -75,6 +75,25 @@ the arm's extra reward terms (a run that set one was trained on another reward, 
 evaluation does not read) and DQN's random shift (training only)."""
 
 
+_V4_REMOVED: dict[str, dict[str, Any]] = {
+    "dqn": {
+        "feature_dim": 0,
+        "munchausen_clip": -1.0,
+        "eps_start": 1.0,
+        "double": True,
+        "pretrain_frames": 15,
+        "pretrain_lr": 5e-4,
+    },
+}
+"""DQN switches that versions 1 to 4 had and version 5 dropped (used by no recipe; the trunk
+measured to give nothing, the others fixed where the field fixes them), with the value at
+which they changed nothing. All but the trunk touch training only; a run with a trunk has
+another network, so it is refused by name where it would be built (:data:`NETWORK_REMOVED`)."""
+
+NETWORK_REMOVED = ("dqn.feature_dim",)
+"""Removed switches that shaped the network: a run that set one cannot be rebuilt."""
+
+
 def _drop_removed(config: dict[str, Any], removed_fields: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """``config`` without ``removed_fields``; a switch that was set away from its neutral
     value is listed under ``removed``."""
@@ -111,6 +130,8 @@ def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
         config = _drop_removed(config, _V2_REMOVED)
     if version <= 3:
         config = _drop_removed(config, _V3_REMOVED)
+    if version <= 4:
+        config = _drop_removed(config, _V4_REMOVED)
     return {**config, "schema_version": SCHEMA_VERSION}
 
 

@@ -53,6 +53,10 @@ def pretrain_data(
     return images, np.array(labels, dtype=np.float32), owner
 
 
+PRETRAIN_FRAMES = 15
+"""Frames per supervised-start episode (at most): short random-action episodes, so the
+rooms vary more than the arm's poses within one."""
+
 PRETRAIN_PROCESSES_FROM = 200
 """Fewer supervised-start episodes than this render in the training process: starting
 worker processes (each imports MuJoCo and opens its own GL context) would cost more."""
@@ -67,7 +71,7 @@ def pretrain(cfg: TrainConfig, agent: DQN, run: RunDir) -> dict[str, float]:
         cfg.task,
         cfg.env_kwargs(),
         dcfg.pretrain_episodes,
-        dcfg.pretrain_frames,
+        PRETRAIN_FRAMES,
         cfg.seed,
         dcfg.aux_links,
         cfg.progress,

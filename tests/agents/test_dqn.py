@@ -39,7 +39,7 @@ def test_localization_errors_are_per_frame_distances_of_fingertip_and_target() -
 
 
 def test_munchausen_target_matches_a_hand_computed_case() -> None:
-    agent = _agent(munchausen_alpha=0.9, munchausen_tau=0.5, munchausen_clip=-1.0)
+    agent = _agent(munchausen_alpha=0.9, munchausen_tau=0.5)
     q_obs = torch.tensor([[1.0, 0.0, 0.5], [0.0, 0.0, 0.0]])
     q_next = torch.tensor([[2.0, 1.0, 0.0], [0.0, 3.0, 0.0]])
     action = torch.tensor([1, 2])
@@ -78,7 +78,7 @@ def test_munchausen_update_runs_and_bad_values_are_refused() -> None:
     batch = _state_batch()
     out = agent.update(batch)
     assert np.isfinite(out["loss"])
-    for field, value in (("munchausen_alpha", 1.0), ("munchausen_tau", 0.0), ("munchausen_clip", 0.0)):
+    for field, value in (("munchausen_alpha", 1.0), ("munchausen_tau", 0.0)):
         with pytest.raises(ValueError, match=f"dqn.{field}"):
             DQNConfig(**{field: value}).validate()
 
@@ -167,7 +167,7 @@ def _image_agent(**overrides) -> DQN:
 
 
 def test_pretraining_fits_the_labels_and_starts_every_net_from_the_fit() -> None:
-    agent = _image_agent(ema_tau=0.01, pretrain_lr=2e-3)
+    agent = _image_agent(ema_tau=0.01, learning_rate=2e-3)
     rng = np.random.default_rng(0)
     frames = rng.integers(0, 256, (16, 24, 24, 3), dtype=np.uint8)
     labels = rng.uniform(-0.5, 0.5, (16, 4)).astype(np.float32)

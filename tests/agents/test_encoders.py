@@ -43,13 +43,11 @@ def test_bad_encoder_names_and_sizes_are_refused() -> None:
         KeypointEncoder((8, 8, 3))
     with pytest.raises(ValueError, match=r"dqn\.encoder"):
         DQN(space, gym.spaces.Discrete(3), DQNConfig(encoder="resnet"), 10, torch.device("cpu"), 0)
-    with pytest.raises(ValueError, match=r"dqn\.feature_dim"):
-        DQNConfig(feature_dim=-1).validate()
 
 
-def test_dqn_with_keypoints_and_trunk_updates() -> None:
+def test_dqn_with_keypoints_updates_its_encoder() -> None:
     space = gym.spaces.Box(0, 255, shape=(36, 36, 3), dtype=np.uint8)
-    cfg = DQNConfig(batch_size=4, buffer_size=8, hidden=8, encoder="keypoints", feature_dim=6)
+    cfg = DQNConfig(batch_size=4, buffer_size=8, hidden=8, encoder="keypoints")
     agent = DQN(space, gym.spaces.Discrete(3), cfg, 100, torch.device("cpu"), 0)
     rng = np.random.default_rng(0)
     batch = Batch(

@@ -577,8 +577,7 @@ def test_a_run_saved_before_the_keypoint_encoder_still_loads(tmp_path: Path) -> 
     train(cfg)
     path = cfg.out / "config.json"
     saved = json.loads(path.read_text())
-    for key in ("encoder", "feature_dim"):
-        del saved["dqn"][key]
+    del saved["dqn"]["encoder"]
     del saved["schema_version"]  # as a version-1 run wrote it
     path.write_text(json.dumps(saved))
     env = make_env("reach-3dof", obs_mode="pixels", image_size=40)
@@ -595,10 +594,11 @@ def _pretrain_records(run: Path) -> list[dict]:
 
 
 def test_pretraining_runs_before_rl_is_seeded_logged_and_not_repeated_on_resume(
-    tmp_path: Path, capsys: pytest.CaptureFixture
+    tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    monkeypatch.setattr(pretrain_module, "PRETRAIN_FRAMES", 4)  # short episodes: a quick test
     dqn = dataclasses.replace(
-        TINY_DQN, aux_weight=1.0, aux_links=True, pretrain_episodes=10, pretrain_frames=4, pretrain_updates=20
+        TINY_DQN, aux_weight=1.0, aux_links=True, pretrain_episodes=10, pretrain_updates=20
     )
     a, b = _cfg(tmp_path / "a", dqn=dqn, steps=80), _cfg(tmp_path / "b", dqn=dqn, steps=80)
     train(a)
@@ -619,9 +619,9 @@ def test_pretraining_runs_before_rl_is_seeded_logged_and_not_repeated_on_resume(
 def test_a_run_killed_before_its_first_checkpoint_starts_again_on_resume(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
 ) -> None:
-
+    monkeypatch.setattr(pretrain_module, "PRETRAIN_FRAMES", 4)
     dqn = dataclasses.replace(
-        TINY_DQN, aux_weight=1.0, aux_links=True, pretrain_episodes=10, pretrain_frames=4, pretrain_updates=20
+        TINY_DQN, aux_weight=1.0, aux_links=True, pretrain_episodes=10, pretrain_updates=20
     )
     clean, killed = _cfg(tmp_path / "clean", dqn=dqn, steps=80), _cfg(tmp_path / "killed", dqn=dqn, steps=80)
     train(clean)
@@ -688,9 +688,10 @@ def test_pretraining_frames_are_those_one_env_renders_for_any_number_of_workers(
 
 def test_a_version_2_run_with_a_removed_switch_evaluates_but_is_not_resumed(tmp_path: Path) -> None:
     """Version 3 dropped ``dqn.freeze_encoder`` and ``dqn.lr_end_factor``, version 4
-    ``step_cost``, ``idle_penalty`` and ``dqn.shift_pad``: a run that set one is still
-    evaluated with its own network, and refused by name on --resume; a run that left them at
-    their neutral values resumes as before."""
+    ``step_cost``, ``idle_penalty`` and ``dqn.shift_pad``, version 5 five DQN switches and
+    its trunk: a run that set one is still evaluated with its own network (a trunk's network
+    is refused by name), and refused by name on --resume; a run that left them at their
+    neutral values resumes as before."""
     from reach.runs.checkpoint import load_checkpoint, save_checkpoint
     from reach.runs.policy import load_agent
     from reach.sim import make_env
@@ -721,10 +722,21 @@ def test_a_version_2_run_with_a_removed_switch_evaluates_but_is_not_resumed(tmp_
         resume_state(again)
     assert migrate(v3, latest)["removed"] == {"step_cost": 0.05, "dqn.shift_pad": 4}
     assert "step_cost" not in migrate(v3, latest) and "shift_pad" not in migrate(v3, latest)["dqn"]
+    # version 5 dropped five DQN switches fixed where the field fixes them, and the trunk
+    v4 = {**state["config"], "schema_version": 4}
+    v4["dqn"] = {**v4["dqn"], "eps_start": 0.5, "double": True, "pretrain_lr": 5e-4, "feature_dim": 0}
+    save_checkpoint({**state, "config": v4}, latest)
+    with pytest.raises(CheckpointError, match=r"--dqn\.eps-start 0\.5, which.*not resumed"):
+        resume_state(again)
+    assert migrate(v4, latest)["removed"] == {"dqn.eps_start": 0.5}
     env = make_env("reach-3dof", obs_mode="pixels", image_size=cfg.image_size)
     agent = load_agent(str(cfg.out), str(latest), config, env)
     obs, _ = env.reset(seed=0)
     assert agent.act(obs[None], eval_mode=True).shape == (1,)
+    trunk = migrate({**v4, "dqn": {**v4["dqn"], "eps_start": 1.0, "feature_dim": 50}}, latest)
+    assert "feature_dim" not in trunk["dqn"]
+    with pytest.raises(CheckpointError, match=r"built with --dqn\.feature-dim 50"):
+        load_agent("with-a-trunk", str(latest), trunk, env)
     env.close()
 
 

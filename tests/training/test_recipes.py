@@ -10,7 +10,7 @@ import pytest
 
 from reach.cli import main, parse
 from reach.runs.config import TrainConfig
-from reach.training.recipes import BOOKKEEPING, RECIPES
+from reach.training.recipes import AGENTS, BOOKKEEPING, RECIPES
 from tests.test_docs import DOCS, argv
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -121,3 +121,20 @@ def test_train_agent_shows_and_takes_that_agents_options_only(capsys: pytest.Cap
     text = capsys.readouterr().out
     assert "--transfer.rooms" in text and "--dqn." not in text and "--ddpg." not in text
     assert "--agent {" not in text  # fixed by the subcommand
+
+
+@pytest.mark.parametrize("agent", AGENTS)
+def test_each_agents_help_lists_at_most_fifty_options(
+    agent: str, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A newcomer reads one agent's options, not every agent's: the shared ones and its own."""
+    import re
+
+    monkeypatch.setenv("COLUMNS", "100")
+    with pytest.raises(SystemExit):
+        parse(["train", agent, "--help"])
+    text = capsys.readouterr().out
+    options = set(re.findall(r"^[│ ]*(--[a-z][a-z0-9.-]*)", text, flags=re.MULTILINE)) - {"--help"}
+    assert {"--out", "--steps", "--seed", f"--{agent}.learning-rate"} <= options
+    assert not any(o.startswith("--") and "." in o and not o.startswith(f"--{agent}.") for o in options)
+    assert len(options) <= 50, sorted(options)
