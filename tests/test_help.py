@@ -14,6 +14,7 @@ CONFIGS = [
     "reach/agents/config.py",
     "reach/agents/dqn.py",
     "reach/agents/ddpg.py",
+    "reach/agents/sac.py",
     "reach/agents/transfer.py",
 ]
 

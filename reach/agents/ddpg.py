@@ -108,7 +108,7 @@ class Critic(nn.Module):
 
 
 class DDPG:
-    """DrQ-v2-style DDPG.
+    """DrQ-v2-style DDPG (and the base of :class:`reach.agents.sac.SAC`).
 
     Args:
         obs_space: single-env observation space (uint8 images or flat vectors).
@@ -118,6 +118,9 @@ class DDPG:
         device: torch device.
         seed: seed of the initialisation, the exploration noise and the augmentation.
     """
+
+    name = "ddpg"
+    """The agent's flag prefix, in refusals."""
 
     def __init__(
         self,
@@ -129,7 +132,7 @@ class DDPG:
         seed: int,
     ) -> None:
         if not isinstance(action_space, gym.spaces.Box) or len(action_space.shape) != 1:
-            raise ValueError(f"DDPG needs a flat Box action space, got {action_space}")
+            raise ValueError(f"{self.name} needs a flat Box action space, got {action_space}")
         cfg.validate()
         self.cfg, self.device, self.total_steps = cfg, device, total_steps
         self.action_dim = int(action_space.shape[0])
@@ -138,10 +141,10 @@ class DDPG:
         torch.manual_seed(seed)
         self.images = is_image_space(obs_space)
         if cfg.input_norm and not self.images:
-            raise ValueError("ddpg.input_norm: standardizes images; this env observes vectors")
+            raise ValueError(f"{self.name}.input_norm: standardizes images; this env observes vectors")
         self.encoder = cfg.make_encoder(obs_space).to(device)
         d = self.encoder.out_dim
-        self.actor = Actor(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
+        self.actor = self.make_actor(d).to(device)
         self.critic = Critic(d, self.action_dim, cfg.feature_dim, cfg.hidden).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         # The greedy policy's networks (the online modules themselves) and their average
@@ -156,7 +159,7 @@ class DDPG:
         self.gradient_steps, self.aux_links, self.pretrains = 1, False, False
         if cfg.aux_weight > 0:
             if not self.images:
-                raise ValueError(needs_images("ddpg"))
+                raise ValueError(needs_images(self.name))
             self.aux_dim = AUX_DIM
             self.aux = aux_head(d, cfg.hidden, AUX_DIM).to(device)
         head = [] if self.aux is None else list(self.aux.parameters())
@@ -167,6 +170,10 @@ class DDPG:
         self.torch_gen = torch.Generator().manual_seed(seed)
         self.step = 0
         self.updates = 0
+
+    def make_actor(self, in_dim: int) -> nn.Module:
+        """The actor on ``in_dim`` encoder features: deterministic, a tanh-squashed mean."""
+        return Actor(in_dim, self.action_dim, self.cfg.feature_dim, self.cfg.hidden)
 
     def std(self) -> float:
         """Exploration std on its linear schedule."""
@@ -187,6 +194,11 @@ class DDPG:
             mu = np.clip(mu + self.rng.normal(0.0, self.std(), size=mu.shape), -1.0, 1.0)
         return self._scale(mu.astype(np.float32))
 
+    def _unit(self, action: np.ndarray) -> torch.Tensor:
+        """Replayed actions, stored in env units, in the networks' [-1, 1]."""
+        low, high = (torch.as_tensor(v, device=self.device) for v in (self.low, self.high))
+        return 2.0 * (torch.as_tensor(action, device=self.device).float() - low) / (high - low) - 1.0
+
     def _augment(self, x: torch.Tensor) -> torch.Tensor:
         return random_shift_hwc(x, self.cfg.shift_pad, self.torch_gen) if self.images else x
 
@@ -195,9 +207,7 @@ class DDPG:
         dev = self.device
         obs = self._augment(torch.as_tensor(batch.obs, device=dev))
         next_obs = self._augment(torch.as_tensor(batch.next_obs, device=dev))
-        # Actions were stored in env units; the networks work in [-1, 1].
-        low, high = torch.as_tensor(self.low, device=dev), torch.as_tensor(self.high, device=dev)
-        action = 2.0 * (torch.as_tensor(batch.action, device=dev).float() - low) / (high - low) - 1.0
+        action = self._unit(batch.action)
         h = self.encoder(obs)
         stats = self.update_critic(h, action, next_obs, batch)
         # Actor on detached features: the encoder learns from the critic only (DrQ-v2).
@@ -225,12 +235,19 @@ class DDPG:
             next_a = (mu + noise.to(dev)).clamp(-1.0, 1.0)
             tq1, tq2 = self.critic_target(h_next, next_a)
             target = reward + discount * torch.min(tq1, tq2)
+        return self.fit_critic(h, action, target, batch)
+
+    def fit_critic(
+        self, h: torch.Tensor, action: torch.Tensor, target: torch.Tensor, batch: Batch
+    ) -> dict[str, float]:
+        """One step of the twin critics and the encoder towards ``target`` (rows of ``h`` past
+        the batch's are more shifted copies of it), with the auxiliary loss on the first copy."""
         q1, q2 = self.critic(h, action)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
         loss = critic_loss
         stats = {"critic_loss": float(critic_loss.detach()), "q_mean": float(q1.detach().mean())}
         if self.aux is not None:
-            extra = aux_loss(self.aux, h, batch.aux, "ddpg")
+            extra = aux_loss(self.aux, h[: len(batch.reward)], batch.aux, self.name)
             loss = loss + self.cfg.aux_weight * extra
             stats["aux_mse"] = float(extra.detach())
         self.encoder_opt.zero_grad(set_to_none=True)
@@ -273,9 +290,9 @@ class DDPG:
         """Restore :meth:`state_dict` output; a checkpoint without a part this configuration
         needs is refused before anything is loaded."""
         if self.policy_ema is not None and "policy_ema" not in state:
-            raise ValueError("ddpg.ema_tau > 0 but the checkpoint holds no averaged weights (policy_ema)")
+            raise ValueError(f"{self.name}.ema_tau > 0 but the checkpoint holds no averaged weights (policy_ema)")
         if self.aux is not None and "aux" not in state:
-            raise ValueError("ddpg.aux_weight > 0 but the checkpoint holds no auxiliary head (aux)")
+            raise ValueError(f"{self.name}.aux_weight > 0 but the checkpoint holds no auxiliary head (aux)")
         for name in ("encoder", "actor", "critic", "critic_target", "encoder_opt", "actor_opt", "critic_opt"):
             getattr(self, name).load_state_dict(state[name])
         self.step, self.updates = int(state["step"]), int(state["updates"])

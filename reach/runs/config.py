@@ -17,6 +17,7 @@ from tyro.conf import Suppress
 from reach.agents.aux import needs_images
 from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import DQN, DQNConfig
+from reach.agents.sac import SAC, SACConfig
 from reach.agents.runtime import pick_device
 from reach.agents.transfer import TransferConfig
 from reach.cores import usable_cores
@@ -39,14 +40,15 @@ AGENT_KEYS = (
     "steps",
 )
 """The fields a resumed run must share with the run it continues."""
-AGENT_CONFIGS: dict[str, type[DQNConfig] | type[DDPGConfig] | type[TransferConfig]] = {
+AGENT_CONFIGS: dict[str, type[DQNConfig] | type[DDPGConfig] | type[SACConfig] | type[TransferConfig]] = {
     "dqn": DQNConfig,
     "ddpg": DDPGConfig,
+    "sac": SACConfig,
     "transfer": TransferConfig,
 }
 """The agents by name, with their hyperparameter classes (``TrainConfig.dqn`` / ``.ddpg`` /
-``.transfer``)."""
-RL_AGENTS = ("dqn", "ddpg")
+``.sac`` / ``.transfer``)."""
+RL_AGENTS = ("dqn", "ddpg", "sac")
 MAX_IMAGE_SIZE = 512
 """The largest observation side accepted (the renderer's offscreen buffer and the replay
 grow with its square)."""
@@ -69,15 +71,15 @@ def check_finite(values: dict[str, Any], prefix: str = "") -> None:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Train a policy on a task and domain: DQN (discrete actions) or DDPG (continuous) by RL,
-    or the sim-to-real pipeline (teacher, perception, distilled student) with --agent transfer."""
+    """Train a policy on a task and domain: DQN (discrete actions), DDPG or SAC (continuous) by
+    RL, or the sim-to-real pipeline (teacher, perception, distilled student) with --agent transfer."""
 
     out: Path
     """Run directory (created; an existing run needs --resume)."""
     task: str = "reach-3dof"
     """Registered task."""
-    agent: Literal["dqn", "ddpg", "transfer"] = "dqn"
-    """dqn (discrete action set), ddpg (continuous actions), or transfer (--transfer.*)."""
+    agent: Literal["dqn", "ddpg", "sac", "transfer"] = "dqn"
+    """dqn (discrete action set), ddpg or sac (continuous actions), or transfer (--transfer.*)."""
     domain: str = "sim"
     """Training domain (name, appearance file or readings:WORLD)."""
     steps: int = 100_000
@@ -130,6 +132,8 @@ class TrainConfig:
     """DQN hyperparameters."""
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
     """DDPG hyperparameters."""
+    sac: SACConfig = field(default_factory=SACConfig)
+    """SAC hyperparameters."""
     transfer: TransferConfig = field(default_factory=TransferConfig)
     """The sim-to-real pipeline's hyperparameters (--agent transfer)."""
 
@@ -168,7 +172,7 @@ class TrainConfig:
             raise ValueError(f"demo_fraction: in [0, 1], got {self.demo_fraction}")
         if self.demo_fraction > 0 and (not arm or self.agent == "transfer"):
             raise ValueError(
-                "demo_fraction: the planner's demonstrations are for the dqn and ddpg agents on "
+                "demo_fraction: the planner's demonstrations are for the RL agents (dqn, ddpg, sac) on "
                 f"the arm tasks, not {self.agent} on {self.task!r}"
             )
         pick_device(self.device)
@@ -216,9 +220,9 @@ class TrainConfig:
         load_teacher(self.transfer.teacher, self.task, self.action_mode)
 
     @property
-    def agent_config(self) -> DQNConfig | DDPGConfig | TransferConfig:
+    def agent_config(self) -> DQNConfig | DDPGConfig | SACConfig | TransferConfig:
         """The chosen agent's hyperparameters."""
-        return {"dqn": self.dqn, "ddpg": self.ddpg, "transfer": self.transfer}[self.agent]
+        return {"dqn": self.dqn, "ddpg": self.ddpg, "sac": self.sac, "transfer": self.transfer}[self.agent]
 
     def render_workers(self) -> int:
         """Processes for the supervised start's rendering (``pretrain_workers``, 0: auto)."""
@@ -276,7 +280,7 @@ def task_joints(task: str) -> int:
 
 
 def build_agent(
-    agent_cfg: DQNConfig | DDPGConfig,
+    agent_cfg: DQNConfig | DDPGConfig | SACConfig,
     task: str,
     obs_space: gym.spaces.Space,
     action_space: gym.spaces.Space,
@@ -285,6 +289,8 @@ def build_agent(
     seed: int,
 ) -> DQN | DDPG:
     """The agent of ``agent_cfg`` for ``task``'s spaces (training and evaluation alike)."""
+    if isinstance(agent_cfg, SACConfig):
+        return SAC(obs_space, action_space, agent_cfg, steps, device, seed)
     if isinstance(agent_cfg, DDPGConfig):
         return DDPG(obs_space, action_space, agent_cfg, steps, device, seed)
     return DQN(obs_space, action_space, agent_cfg, steps, device, seed, task_joints(task))
@@ -309,7 +315,7 @@ def agent_of_run(config: dict[str, Any], env: gym.Env) -> DQN | DDPG:
     )
 
 
-def agent_config_from(config: dict[str, Any]) -> DQNConfig | DDPGConfig:
+def agent_config_from(config: dict[str, Any]) -> DQNConfig | DDPGConfig | SACConfig:
     """The agent hyperparameters of a run's (migrated) configuration."""
     name = config["agent"]
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in config[name].items()}

@@ -137,7 +137,7 @@ def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
 
 _REQUIRED: dict[str, tuple[type, ...] | tuple[str, ...]] = {
     "task": (str,),
-    "agent": ("dqn", "ddpg", "transfer"),
+    "agent": ("dqn", "ddpg", "sac", "transfer"),
     "domain": (str,),
     "obs_mode": ("pixels", "state"),
     "image_size": (int,),

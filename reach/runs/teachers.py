@@ -40,14 +40,14 @@ def _state_agent(run: Path, task: str, action_mode: str) -> TeacherAct:
     import gymnasium as gym
     import torch
 
-    from reach.runs.config import env_kwargs_from
+    from reach.runs.config import RL_AGENTS, env_kwargs_from
     from reach.runs.policy import load_agent
     from reach.runs.rundir import RunDir
     from reach.sim import make_env
 
     config = RunDir(run).read_config()
-    if config.get("agent") not in ("dqn", "ddpg"):
-        raise ValueError(f"transfer.teacher: {run} is a {config.get('agent')!r} run, not a DQN or DDPG one")
+    if config.get("agent") not in RL_AGENTS:
+        raise ValueError(f"transfer.teacher: {run} is a {config.get('agent')!r} run, not an RL one ({', '.join(RL_AGENTS)})")
     if config.get("obs_mode") != "state":
         raise ValueError(
             f"transfer.teacher: {run} was trained on {config.get('obs_mode')}; a teacher sees states"

@@ -239,7 +239,7 @@ def parse_recipe(name: str, args: list[str]) -> TrainConfig:
     )
 
 
-AGENTS = ("dqn", "ddpg", "transfer")
+AGENTS = ("dqn", "ddpg", "sac", "transfer")
 """The agents ``reach train AGENT`` names, each with its own options."""
 
 

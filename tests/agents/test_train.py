@@ -23,6 +23,7 @@ import reach.training.pretrain as pretrain_module
 from reach.agents.aux import aux_dim, aux_labels
 from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import DQN, DQNConfig
+from reach.agents.sac import SACConfig
 from reach.cli import main
 from reach.runs.checkpoint import CheckpointError, load_checkpoint
 from reach.runs.rundir import migrate
@@ -32,6 +33,7 @@ from reach.training.resume import check_agent_hyperparameters, prepare_run
 
 TINY_DQN = DQNConfig(learning_starts=50, buffer_size=600, batch_size=16, target_update_interval=50)
 TINY_DDPG = DDPGConfig(learning_starts=50, buffer_size=600, batch_size=16, feature_dim=16, hidden=32)
+TINY_SAC = SACConfig(learning_starts=50, buffer_size=600, batch_size=16, feature_dim=16, hidden=32)
 
 
 def _cfg(tmp_path: Path, agent: str = "dqn", **kw: object) -> TrainConfig:
@@ -46,11 +48,12 @@ def _cfg(tmp_path: Path, agent: str = "dqn", **kw: object) -> TrainConfig:
         "progress": False,
         "dqn": TINY_DQN,
         "ddpg": TINY_DDPG,
+        "sac": TINY_SAC,
     }
     return TrainConfig(**{**base, **kw})
 
 
-@pytest.mark.parametrize("agent", ["dqn", "ddpg"])
+@pytest.mark.parametrize("agent", ["dqn", "ddpg", "sac"])
 def test_tiny_run_writes_the_run_directory(tmp_path: Path, agent: str, read_recording) -> None:
     cfg = _cfg(tmp_path, agent)
     last = train(cfg)
@@ -109,7 +112,7 @@ def test_state_observations_train_too(tmp_path: Path) -> None:
     train(_cfg(tmp_path, obs_mode="state", steps=120))
 
 
-@pytest.mark.parametrize("agent", ["dqn", "ddpg"])
+@pytest.mark.parametrize("agent", ["dqn", "ddpg", "sac"])
 def test_checkpoint_round_trip_gives_identical_actions(tmp_path: Path, agent: str) -> None:
     cfg = _cfg(tmp_path, agent)
     train(cfg)
@@ -428,6 +431,7 @@ def _tensors(state: object) -> list[torch.Tensor]:
         ("dqn", "sim", 2, 1.0, {}),
         ("ddpg", "sim", 1, 1.0, {}),
         ("ddpg", "sim", 2, 0.0, {"task": "dmc-reacher-easy", "frame_stack": 3, "action_repeat": 4}),
+        ("sac", "sim", 1, 0.0, {"task": "dmc-reacher-easy", "frame_stack": 3, "action_repeat": 4}),
         ("dqn", "sim", 2, 0.0, {"demo_fraction": 0.5}),
     ],
 )
@@ -454,6 +458,7 @@ def test_exact_resume_matches_the_uninterrupted_run(
         "eval_every": 120,
         "dqn": dataclasses.replace(TINY_DQN, aux_weight=aux_weight if agent == "dqn" else 0.0),
         "ddpg": dataclasses.replace(TINY_DDPG, aux_weight=aux_weight if agent == "ddpg" else 0.0),
+        "sac": dataclasses.replace(TINY_SAC, aux_weight=aux_weight if agent == "sac" else 0.0),
         **extra,
     }
     clean = _cfg(tmp_path / "clean", exact_resume=True, **kw)
@@ -546,11 +551,11 @@ def test_link_labels_without_an_arm_or_the_loss_are_refused_before_the_run_exist
     assert not cfg.out.exists(), "nothing is created for a refused configuration"
 
 
-@pytest.mark.parametrize("agent", ["dqn", "ddpg"])
+@pytest.mark.parametrize("agent", ["dqn", "ddpg", "sac"])
 def test_auxiliary_loss_on_state_observations_is_refused_before_the_run_exists(
     tmp_path: Path, agent: str
 ) -> None:
-    tiny = {"dqn": TINY_DQN, "ddpg": TINY_DDPG}[agent]
+    tiny = {"dqn": TINY_DQN, "ddpg": TINY_DDPG, "sac": TINY_SAC}[agent]
     cfg = _cfg(tmp_path, agent, obs_mode="state", **{agent: dataclasses.replace(tiny, aux_weight=1.0)})
     with pytest.raises(ValueError, match=rf"{agent}\.aux_weight: .*for image observations"):
         train(cfg)
