@@ -1,5 +1,6 @@
 """The configuration fields the deep agents share: the image encoder's, and the learner's
-(step size, discount, replay, n-step returns, averaged weights, the auxiliary loss).
+(step size, discount, replay, n-step returns, averaged weights, the auxiliary loss), and
+those the actor-critic agents add (:class:`ActorCriticConfig`).
 
 :class:`reach.agents.dqn.DQNConfig` and :class:`reach.agents.ddpg.DDPGConfig` extend
 :class:`AgentConfig` with their own fields and defaults; each field is a ``reach train
@@ -85,3 +86,22 @@ class AgentConfig(EncoderConfig):
             raise ValueError(f"{agent}.ema_tau: in [0, 1) (0: off), got {self.ema_tau}")
         if not self.aux_weight >= 0:
             raise ValueError(f"{agent}.aux_weight: must be >= 0 (0: off), got {self.aux_weight}")
+
+
+@dataclass(frozen=True)
+class ActorCriticConfig(AgentConfig):
+    """Fields the actor-critic agents (DDPG and SAC, built on it) share: DrQ's random shift
+    and the trunk of their actor and critic."""
+
+    shift_pad: int = 4
+    """DrQ's random-shift augmentation of image batches by up to this many pixels (0: off)."""
+    feature_dim: int = 50
+    """Size of the actor and critic trunk (LayerNorm + tanh over encoder features)."""
+
+    def validate_shared(self, agent: str) -> None:
+        """:meth:`AgentConfig.validate_shared`, and the shift and trunk."""
+        super().validate_shared(agent)
+        if self.shift_pad < 0:
+            raise ValueError(f"{agent}.shift_pad: must be >= 0, got {self.shift_pad}")
+        if self.feature_dim < 1:
+            raise ValueError(f"{agent}.feature_dim: must be at least 1, got {self.feature_dim}")

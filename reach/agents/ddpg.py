@@ -15,7 +15,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from reach.agents.aux import AUX_DIM, aux_head, aux_loss, needs_images
-from reach.agents.config import AgentConfig
+from reach.agents.config import ActorCriticConfig
 from reach.agents.encoders import is_image_space
 from reach.agents.replay import Batch
 from reach.agents.runtime import adam, linear_schedule, soft_update, update_average
@@ -23,7 +23,7 @@ from reach.vision.augment import random_shift_hwc
 
 
 @dataclass(frozen=True)
-class DDPGConfig(AgentConfig):
+class DDPGConfig(ActorCriticConfig):
     """DDPG hyperparameters (every one is a ``reach train --ddpg.*`` flag)."""
 
     encoder: Literal["conv", "keypoints"] = "conv"
@@ -38,8 +38,6 @@ class DDPGConfig(AgentConfig):
     """Env steps per update (DrQ-v2 updates every 2 steps)."""
     tau: float = 0.01
     """Polyak weight of the target critic."""
-    shift_pad: int = 4
-    """DrQ's random-shift augmentation of image batches by up to this many pixels (0: off)."""
     std_start: float = 1.0
     """Exploration noise std at the start of the schedule."""
     std_end: float = 0.1
@@ -48,17 +46,12 @@ class DDPGConfig(AgentConfig):
     """Env steps over which the std decays linearly."""
     std_clip: float = 0.3
     """Clip of the target-policy smoothing noise."""
-    feature_dim: int = 50
-    """Size of the actor and critic trunk (LayerNorm + tanh over encoder features)."""
 
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
         self.validate_shared("ddpg")
-        if self.shift_pad < 0:
-            raise ValueError(f"ddpg.shift_pad: must be >= 0, got {self.shift_pad}")
-        for name in ("std_steps", "feature_dim"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"ddpg.{name}: must be at least 1, got {getattr(self, name)}")
+        if self.std_steps < 1:
+            raise ValueError(f"ddpg.std_steps: must be at least 1, got {self.std_steps}")
         for name in ("std_start", "std_end", "std_clip"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"ddpg.{name}: must be >= 0, got {getattr(self, name)}")
@@ -113,7 +106,8 @@ class DDPG:
     Args:
         obs_space: single-env observation space (uint8 images or flat vectors).
         action_space: ``Box`` in [-1, 1].
-        cfg: hyperparameters.
+        cfg: hyperparameters, a :class:`DDPGConfig` (a subclass passes its own
+            :class:`ActorCriticConfig` and overrides what reads the noise schedule).
         total_steps: length of the run (unused by the schedule, kept for symmetry with DQN).
         device: torch device.
         seed: seed of the initialisation, the exploration noise and the augmentation.
@@ -126,7 +120,7 @@ class DDPG:
         self,
         obs_space: gym.spaces.Space,
         action_space: gym.spaces.Space,
-        cfg: DDPGConfig,
+        cfg: ActorCriticConfig,
         total_steps: int,
         device: torch.device,
         seed: int,
@@ -290,7 +284,9 @@ class DDPG:
         """Restore :meth:`state_dict` output; a checkpoint without a part this configuration
         needs is refused before anything is loaded."""
         if self.policy_ema is not None and "policy_ema" not in state:
-            raise ValueError(f"{self.name}.ema_tau > 0 but the checkpoint holds no averaged weights (policy_ema)")
+            raise ValueError(
+                f"{self.name}.ema_tau > 0 but the checkpoint holds no averaged weights (policy_ema)"
+            )
         if self.aux is not None and "aux" not in state:
             raise ValueError(f"{self.name}.aux_weight > 0 but the checkpoint holds no auxiliary head (aux)")
         for name in ("encoder", "actor", "critic", "critic_target", "encoder_opt", "actor_opt", "critic_opt"):

@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from reach.agents.config import AgentConfig
+from reach.agents.config import ActorCriticConfig
 from reach.agents.ddpg import DDPG, Actor
 from reach.agents.replay import Batch
 from reach.agents.runtime import adam, soft_update, update_average
@@ -33,7 +33,7 @@ LOG_STD_MIN, LOG_STD_MAX = -10.0, 2.0
 
 
 @dataclass(frozen=True)
-class SACConfig(AgentConfig):
+class SACConfig(ActorCriticConfig):
     """SAC hyperparameters (every one is a ``reach train --sac.*`` flag)."""
 
     encoder: Literal["conv", "keypoints"] = "conv"
@@ -52,10 +52,6 @@ class SACConfig(AgentConfig):
     """Polyak weight of the target critic."""
     hidden: int = 1024
     """Units of the two hidden layers of the actor and of each critic head."""
-    shift_pad: int = 4
-    """Random shift of image batches by up to this many pixels (0: off)."""
-    feature_dim: int = 50
-    """Size of the actor and critic trunk (LayerNorm + tanh over encoder features)."""
     init_temperature: float = 0.1
     """Entropy temperature at the start (learned after)."""
     target_augs: int = 2
@@ -68,9 +64,7 @@ class SACConfig(AgentConfig):
     def validate(self) -> None:
         """Refuse values that cannot train, naming the field."""
         self.validate_shared("sac")
-        if self.shift_pad < 0:
-            raise ValueError(f"sac.shift_pad: must be >= 0, got {self.shift_pad}")
-        for name in ("feature_dim", "target_augs", "loss_augs", "actor_every"):
+        for name in ("target_augs", "loss_augs", "actor_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"sac.{name}: must be at least 1, got {getattr(self, name)}")
         if not self.init_temperature > 0:
@@ -123,7 +117,7 @@ class SAC(DDPG):
         device: torch.device,
         seed: int,
     ) -> None:
-        super().__init__(obs_space, action_space, cfg, total_steps, device, seed)  # type: ignore[arg-type]
+        super().__init__(obs_space, action_space, cfg, total_steps, device, seed)
         self.log_alpha = torch.tensor([math.log(cfg.init_temperature)], device=device, requires_grad=True)
         self.alpha_opt = adam([self.log_alpha], lr=cfg.learning_rate)
         self.target_entropy = -float(self.action_dim)
@@ -150,9 +144,8 @@ class SAC(DDPG):
         K; every ``actor_every`` updates, one actor and temperature step on the first copy's
         detached features and one Polyak step of the target critic."""
         cfg, b = self.cfg, len(batch.reward)
-        obs = torch.as_tensor(batch.obs, device=self.device)
-        target = self.soft_target(torch.as_tensor(batch.next_obs, device=self.device), batch)
-        h = self.encoder(self._augment(obs.repeat(cfg.loss_augs, *([1] * (obs.dim() - 1)))))
+        target = self.soft_target(batch)
+        h = self.encoder(self._shifted_copies(batch.obs, cfg.loss_augs))
         action = self._unit(batch.action).repeat(cfg.loss_augs, 1)
         stats = self.fit_critic(h, action, target.repeat(cfg.loss_augs), batch)
         self.updates += 1
@@ -163,12 +156,17 @@ class SAC(DDPG):
             update_average(self.policy_ema, self.policy, cfg.ema_tau, self.updates)
         return {**stats, "alpha": float(self.alpha.detach())}
 
+    def _shifted_copies(self, obs: np.ndarray, n: int) -> torch.Tensor:
+        """``n`` copies of a batch of observations, copy-major, each image shifted on its own."""
+        x = torch.as_tensor(obs, device=self.device)
+        return self._augment(x.repeat(n, *([1] * (x.dim() - 1))))
+
     @torch.no_grad()
-    def soft_target(self, next_obs: torch.Tensor, batch: Batch) -> torch.Tensor:
+    def soft_target(self, batch: Batch) -> torch.Tensor:
         """The soft n-step target ``r + discount * (min Q' - alpha log pi)``, each term on a
         shifted copy of the next observation, averaged over K copies: ``(B,)``."""
         k, b = self.cfg.target_augs, len(batch.reward)
-        h_next = self.encoder(self._augment(next_obs.repeat(k, *([1] * (next_obs.dim() - 1)))))
+        h_next = self.encoder(self._shifted_copies(batch.next_obs, k))
         next_a, log_pi = self.actor.sample(h_next, self.torch_gen)
         tq1, tq2 = self.critic_target(h_next, next_a)
         value = (torch.min(tq1, tq2) - self.alpha * log_pi).view(k, b).mean(dim=0)
@@ -195,7 +193,8 @@ class SAC(DDPG):
     # -- checkpoints ------------------------------------------------------------------------------
     def state_dict(self) -> dict:
         """DDPG's state and the temperature with its optimiser."""
-        return {**super().state_dict(), "log_alpha": self.log_alpha.detach().clone(), "alpha_opt": self.alpha_opt.state_dict()}
+        temperature = {"log_alpha": self.log_alpha.detach().clone(), "alpha_opt": self.alpha_opt.state_dict()}
+        return {**super().state_dict(), **temperature}
 
     def load_state_dict(self, state: dict) -> None:
         """Restore :meth:`state_dict` output; one without the temperature is refused first."""

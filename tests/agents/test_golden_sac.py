@@ -42,7 +42,12 @@ def run_golden_sac(root: Path) -> dict[str, Any]:
     records = [json.loads(line) for line in (cfg.out / "metrics.jsonl").read_text().splitlines()]
     metrics = [{k: v for k, v in r.items() if k not in TIMING} for r in records]
     state = load_checkpoint(cfg.out / "checkpoints" / "latest.pt")["agent_state"]
-    weights = {"log_alpha": [float(state["log_alpha"].double().sum()), float(state["log_alpha"].double().abs().sum())]}
+    weights = {
+        "log_alpha": [
+            float(state["log_alpha"].double().sum()),
+            float(state["log_alpha"].double().abs().sum()),
+        ]
+    }
     for net, tensors in state.items():
         if isinstance(tensors, dict) and all(isinstance(t, torch.Tensor) for t in tensors.values()):
             for key, t in tensors.items():

@@ -77,7 +77,7 @@ def test_the_soft_target_averages_min_q_less_alpha_log_pi_over_k_copies() -> Non
     agent.actor.sample = lambda h, gen: (draws[: len(h)], log_pis[: len(h)])  # type: ignore[method-assign]
     next_obs = np.array([[1.0, 2.0, 3.0], [0.0, -1.0, 0.5]], dtype=np.float32)
     batch = _batch(next_obs, next_obs)
-    got = agent.soft_target(torch.as_tensor(next_obs), batch)
+    got = agent.soft_target(batch)
     want = []
     for i in range(2):
         values = []
