@@ -17,12 +17,12 @@ from tyro.conf import Suppress
 from reach.agents.aux import needs_images
 from reach.agents.ddpg import DDPG, DDPGConfig
 from reach.agents.dqn import DQN, DQNConfig
-from reach.agents.sac import SAC, SACConfig
 from reach.agents.runtime import pick_device
+from reach.agents.sac import SAC, SACConfig
 from reach.agents.transfer import TransferConfig
 from reach.cores import usable_cores
 from reach.runs.checkpoint import CheckpointError
-from reach.runs.rundir import NETWORK_REMOVED
+from reach.runs.rundir import NETWORK_REMOVED, removed_flags
 from reach.sim import get_task, make_env
 from reach.sim.task import ArmTaskConfig
 from reach.vision.domains import check_domain
@@ -302,8 +302,9 @@ def agent_of_run(config: dict[str, Any], env: gym.Env) -> DQN | DDPG:
     switch which shaped its network is refused by name: this code cannot rebuild it."""
     gone = {k: v for k, v in config.get("removed", {}).items() if k in NETWORK_REMOVED}
     if gone:
-        settings = ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in gone.items())
-        raise CheckpointError(f"this run's network was built with {settings}, which this reach no longer builds")
+        raise CheckpointError(
+            f"this run's network was built with {removed_flags(gone)}, which this reach no longer builds"
+        )
     return build_agent(
         agent_config_from(config),
         config["task"],

@@ -113,6 +113,12 @@ def _drop_removed(config: dict[str, Any], removed_fields: dict[str, dict[str, An
     return config
 
 
+def removed_flags(removed: dict[str, Any]) -> str:
+    """Removed switches (a migrated config's ``removed``, or part of it) as the flags that
+    set them, for refusals: ``--dqn.eps-start 0.5, --step-cost 0.05``."""
+    return ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in removed.items())
+
+
 def migrate(config: dict[str, Any], source: Path) -> dict[str, Any]:
     """A configuration of any known schema version as the current version reads it. A run
     that set a removed switch is marked with ``removed`` (the switches and their values)."""

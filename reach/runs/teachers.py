@@ -47,7 +47,10 @@ def _state_agent(run: Path, task: str, action_mode: str) -> TeacherAct:
 
     config = RunDir(run).read_config()
     if config.get("agent") not in RL_AGENTS:
-        raise ValueError(f"transfer.teacher: {run} is a {config.get('agent')!r} run, not an RL one ({', '.join(RL_AGENTS)})")
+        raise ValueError(
+            f"transfer.teacher: {run} is a {config.get('agent')!r} run, "
+            f"not an RL one ({', '.join(RL_AGENTS)})"
+        )
     if config.get("obs_mode") != "state":
         raise ValueError(
             f"transfer.teacher: {run} was trained on {config.get('obs_mode')}; a teacher sees states"

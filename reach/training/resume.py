@@ -28,7 +28,7 @@ from reach.agents.replay import ReplayBuffer
 from reach.recording import viewer_url
 from reach.runs.checkpoint import CheckpointError, check_compatible
 from reach.runs.config import AGENT_KEYS, RL_AGENTS, TrainConfig
-from reach.runs.rundir import RunDir
+from reach.runs.rundir import RunDir, removed_flags
 from reach.sim.vector import get_env_states
 
 T = TypeVar("T")
@@ -70,9 +70,8 @@ def resume_state(cfg: TrainConfig) -> dict[str, Any] | None:
         source, state = run.config, None
         saved = run.read_config()
     if saved.get("removed"):
-        settings = ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in saved["removed"].items())
         raise CheckpointError(
-            f"{source} was trained with {settings}, which this reach no longer has; "
+            f"{source} was trained with {removed_flags(saved['removed'])}, which this reach no longer has; "
             "it can be evaluated and recorded, not resumed"
         )
     current = cfg.to_json()
