@@ -13,7 +13,11 @@ Why this shape:
   so two competing peaks give one of them, never their mean;
 - the confidence is the probability mass the map puts around that peak;
 - the target's nominal colour (what the task names, ``info["target_color"]``) enters as
-  three constant input planes, so the network is told which disc to find.
+  three constant input planes, so the network is told which disc to find;
+- with ``actions``, an action head (the distilled pixel student) reads the decoded keypoints,
+  their confidences, the bottleneck's mean features and the target's colour: what the
+  network knows of the arm and the target, with the gradient of the imitation loss reaching
+  the maps through the local soft-argmax.
 
 Trained by cross-entropy of each map against a Gaussian around its label
 (:func:`heatmap_loss`). Its input resolution is its own: a perception camera may render
@@ -70,11 +74,19 @@ def _block(c_in: int, c_out: int, stride: int = 1) -> nn.Sequential:
     )
 
 
+STUDENT_HIDDEN = 256
+"""Units of the action head's two hidden layers (the keypoints network's student uses as many)."""
+
+
 class HeatmapNet(nn.Module):
     """uint8 images ``(B, S, S, 3)`` and target colours ``(B, 3)`` in [0, 1] to keypoint
-    logits ``(B, K, M, M)`` (``M`` = :attr:`map_size`), ``K = n_joints + 2``."""
+    logits ``(B, K, M, M)`` (``M`` = :attr:`map_size`), ``K = n_joints + 2``; with
+    ``actions > 0`` also action outputs (:meth:`act_outputs`: logits over discrete actions,
+    or pre-tanh continuous actions)."""
 
-    def __init__(self, image_size: int, n_joints: int, cfg: HeatmapConfig = HeatmapConfig()) -> None:
+    def __init__(
+        self, image_size: int, n_joints: int, cfg: HeatmapConfig = HeatmapConfig(), actions: int = 0
+    ) -> None:
         super().__init__()
         cfg.validate()
         levels = levels_for(image_size)
@@ -92,10 +104,38 @@ class HeatmapNet(nn.Module):
         )
         self.head = nn.Conv2d(widths[0], self.keypoints, 1)
         self.map_size = image_size // 2
+        self.n_outputs = actions
+        self.action_head = (
+            nn.Sequential(
+                nn.Linear(3 * self.keypoints + widths[-1] + 3, STUDENT_HIDDEN),
+                nn.ReLU(),
+                nn.Linear(STUDENT_HIDDEN, STUDENT_HIDDEN),
+                nn.ReLU(),
+                nn.Linear(STUDENT_HIDDEN, actions),
+            )
+            if actions
+            else None
+        )
         self.to(memory_format=torch.channels_last)
 
     def forward(self, images: torch.Tensor, colors: torch.Tensor) -> torch.Tensor:
         """Keypoint logits of uint8 HWC images given each image's target colour."""
+        return self._maps(images, colors)[0]
+
+    def act_outputs(self, images: torch.Tensor, colors: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Keypoint logits and the action head's outputs (refused without an action head)."""
+        if self.action_head is None:
+            raise ValueError("this heatmaps network has no action head (it was built without a student)")
+        logits, bottleneck = self._maps(images, colors)
+        cells, confidence = decode(logits)
+        units = 2.0 * cells / (self.map_size - 1) - 1.0  # [-1, 1] across the map
+        features = torch.cat(
+            [units.flatten(1), confidence, bottleneck.mean(dim=(2, 3)), colors.float()], dim=1
+        )
+        return logits, self.action_head(features)
+
+    def _maps(self, images: torch.Tensor, colors: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Keypoint logits and the bottleneck's features."""
         x = images.permute(0, 3, 1, 2).float().div(255.0).sub(0.5)
         b, _, h, w = x.shape
         planes = (colors.float() - 0.5)[:, :, None, None].expand(b, 3, h, w)
@@ -107,12 +147,16 @@ class HeatmapNet(nn.Module):
         for block, skip in zip(self.up, reversed(skips[:-1]), strict=True):
             x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
             x = block(torch.cat([x, skip], dim=1))
-        return self.head(x)
+        return self.head(x), skips[-1]
 
     @property
     def cell(self) -> float:
         """Input pixels per map cell."""
         return self.image_size / self.map_size
+
+    def to_pixels(self, cells: torch.Tensor) -> np.ndarray:
+        """Cell positions of :func:`decode` as pixel positions of the input image (float64)."""
+        return (cells.double().numpy() + 0.5) * self.cell
 
     @torch.no_grad()
     def locate(
@@ -130,7 +174,7 @@ class HeatmapNet(nn.Module):
                     torch.from_numpy(images[i : i + chunk]), torch.from_numpy(colors[i : i + chunk])
                 )
                 cells, conf = decode(logits)
-                pixels.append((cells.double().numpy() + 0.5) * self.cell)
+                pixels.append(self.to_pixels(cells))
                 confidence.append(conf.double().numpy())
         finally:
             self.train(was)

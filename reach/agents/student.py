@@ -1,6 +1,8 @@
 """The distilled pixel student: a policy that acts from camera images alone, through the
-action head of a :class:`reach.agents.perception.PerceptionNet`, trained by imitation of a
-teacher that sees the true state (:mod:`reach.training.distill`)."""
+action head of a :class:`reach.agents.perception.PerceptionNet` or of a
+:class:`reach.agents.heatmaps.HeatmapNet` (which is also told the target's colour, as the
+task names it), trained by imitation of a teacher that sees the true state
+(:mod:`reach.training.distill`)."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from reach.agents.heatmaps import decode
 from reach.agents.perception import PerceptionConfig, PerceptionNet
 
 
@@ -18,7 +21,7 @@ def build_network(kwargs: dict[str, Any]) -> Any:
     if kwargs.get("network") == "heatmaps":
         from reach.agents.heatmaps import HeatmapNet
 
-        return HeatmapNet(kwargs["image_size"], kwargs["n_joints"])
+        return HeatmapNet(kwargs["image_size"], kwargs["n_joints"], actions=kwargs.get("actions", 0))
     perception = {**kwargs["perception"], "channels": tuple(kwargs["perception"]["channels"])}
     return PerceptionNet(
         kwargs["image_size"], kwargs["n_joints"], PerceptionConfig(**perception), kwargs["actions"]
@@ -27,11 +30,11 @@ def build_network(kwargs: dict[str, Any]) -> Any:
 
 class StudentPolicy:
     """Greedy actions of a perception network's action head: the argmax of its logits for
-    discrete actions, the tanh of its outputs for continuous ones. Its state head's
-    estimate and named keypoints of the last image are kept (``last_estimate``,
-    ``last_keypoints``) for the perception error."""
+    discrete actions, the tanh of its outputs for continuous ones. The named keypoints of
+    the last image are kept (``last_keypoints``) for the perception error, and a
+    :class:`PerceptionNet`'s state estimate (``last_estimate``)."""
 
-    def __init__(self, net: PerceptionNet, discrete: bool) -> None:
+    def __init__(self, net: Any, discrete: bool) -> None:
         if net.action_head is None:
             raise ValueError("the student acts through an action head; this network has none")
         self.net, self.discrete = net.eval(), discrete
@@ -46,14 +49,26 @@ class StudentPolicy:
         return cls(net, kwargs["discrete"])
 
     @torch.no_grad()
-    def act(self, obs: np.ndarray, eval_mode: bool = True) -> np.ndarray:
-        """Actions for a batch of uint8 images ``(B, H, W, 3)``."""
-        estimate, out, points = self.net(torch.as_tensor(obs))
-        self.last_estimate = estimate[-1].double().numpy()
-        self.last_keypoints = self.net.to_pixels(points[-1, : self.net.named].numpy())
+    def act(self, obs: np.ndarray, colors: np.ndarray | None = None) -> np.ndarray:
+        """Actions for a batch of uint8 images ``(B, H, W, 3)``, with their target colours
+        ``(B, 3)`` for a heatmaps network."""
+        images = torch.as_tensor(obs)
+        if isinstance(self.net, PerceptionNet):
+            estimate, out, points = self.net(images)
+            self.last_estimate = estimate[-1].double().numpy()
+            self.last_keypoints = self.net.to_pixels(points[-1, : self.net.named].numpy())
+        else:
+            if colors is None:
+                raise ValueError("a heatmaps student is told the target's colour; none was given")
+            logits, out = self.net.act_outputs(images, torch.as_tensor(colors, dtype=torch.float32))
+            self.last_keypoints = self.net.to_pixels(decode(logits)[0][-1])
         if self.discrete:
             return out.argmax(dim=1).numpy().astype(np.int64)
         return torch.tanh(out).numpy().astype(np.float32)
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> Any:
-        return self.act(np.asarray(obs)[None])[0]
+        """One action from one image; of ``info`` only the target's colour is read."""
+        colors = None
+        if not isinstance(self.net, PerceptionNet):
+            colors = np.asarray(info["target_color"], dtype=np.float32)[None]
+        return self.act(np.asarray(obs)[None], colors)[0]

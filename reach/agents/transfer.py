@@ -8,6 +8,10 @@ One network (:class:`reach.agents.perception.PerceptionNet`) is trained by
 - ``modular``: its state estimate fed to the run's state controller (the teacher);
 - ``modular-readings``: as a real arm has it, the joint angles from the arm's own readings
   and only the target from the camera image, fed to the controller.
+
+The ``heatmaps`` network (:class:`reach.agents.heatmaps.HeatmapNet`, told the target's
+colour) serves ``modular-readings`` (its default) and ``modular``, and with
+``--transfer.student`` also a ``student`` through an action head of its own.
 """
 
 from __future__ import annotations
@@ -23,8 +27,8 @@ from reach.agents.perception import PerceptionConfig
 POLICIES: tuple[str, ...] = ("student", "modular", "modular-readings")
 """The policies a transfer run of the ``keypoints`` network offers (``reach eval --policy``)."""
 HEATMAP_POLICIES: tuple[str, ...] = ("modular-readings", "modular")
-"""The policies a run of the ``heatmaps`` network offers (it has no action head), its
-default first."""
+"""The policies a run of the ``heatmaps`` network offers, its default first; one trained
+with a student (``--transfer.student``) offers ``student`` after them."""
 NETWORKS: tuple[str, ...] = ("keypoints", "heatmaps")
 PERCEPTION_KEYS: tuple[str, ...] = ("network", "image_size", "n_joints", "conditioning")
 """What a heatmaps checkpoint must share with the run that loads it (kept beside its weights)."""
@@ -36,7 +40,9 @@ class TransferConfig:
     fitted on rendered frames, and a pixel student distilled from the teacher by DAgger."""
 
     network: Literal["keypoints", "heatmaps"] = "keypoints"
-    """keypoints (with a student), or heatmaps (told the target colour; no student, no DAgger)."""
+    """keypoints (with a student), or heatmaps (told the target colour; a student by --transfer.student)."""
+    student: bool = False
+    """heatmaps network: also train an action head (the pixel student) and allow DAgger."""
     actions: Literal["discrete", "continuous"] = "discrete"
     """Teacher's and student's actions: Zhang et al.'s joint steps, or changes in [-1, 1]."""
     teacher: str = "oracle"
@@ -90,10 +96,10 @@ class TransferConfig:
         """Refuse values that cannot train, naming the field."""
         if self.network not in NETWORKS:
             raise ValueError(f"transfer.network: {' or '.join(NETWORKS)}, got {self.network!r}")
-        if self.network == "heatmaps" and self.dagger_rounds:
+        if self.network == "heatmaps" and self.dagger_rounds and not self.student:
             raise ValueError(
-                "transfer.dagger_rounds: the heatmaps network has no student to drive DAgger; "
-                "set --transfer.dagger-rounds 0"
+                "transfer.dagger_rounds: this heatmaps network has no student to drive DAgger; "
+                "set --transfer.dagger-rounds 0 or add --transfer.student"
             )
         if self.actions not in ("discrete", "continuous"):
             raise ValueError(f"transfer.actions: discrete or continuous, got {self.actions!r}")
@@ -120,14 +126,15 @@ class TransferConfig:
 
 def network_arguments(image_size: int, n_joints: int, cfg: TransferConfig) -> dict[str, Any]:
     """What builds a transfer run's network (the student's and the modular policy's)."""
+    actions = 3 * n_joints if cfg.discrete else n_joints
     if cfg.network == "heatmaps":
-        return {
+        heatmaps = {
             "network": "heatmaps",
             "image_size": image_size,
             "n_joints": n_joints,
             "conditioning": "target_color",
         }
-    actions = 3 * n_joints if cfg.discrete else n_joints
+        return {**heatmaps, "actions": actions, "discrete": cfg.discrete} if cfg.student else heatmaps
     return {
         "image_size": image_size,
         "n_joints": n_joints,
@@ -139,7 +146,9 @@ def network_arguments(image_size: int, n_joints: int, cfg: TransferConfig) -> di
 
 def policies_of(transfer: dict[str, Any]) -> tuple[str, ...]:
     """The policies a transfer run offers, from its configuration's ``transfer`` fields."""
-    return HEATMAP_POLICIES if transfer.get("network", "keypoints") == "heatmaps" else POLICIES
+    if transfer.get("network", "keypoints") != "heatmaps":
+        return POLICIES
+    return (*HEATMAP_POLICIES, "student") if transfer.get("student") else HEATMAP_POLICIES
 
 
 def as_state_batch(states: np.ndarray) -> np.ndarray:

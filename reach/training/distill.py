@@ -244,6 +244,12 @@ class Distillation:
             f"stopped by {signal.Signals(signum).name} {where}; {kept}; continue with --resume",
         )
 
+    def evaluated(self) -> tuple[str, ...]:
+        """The policies evaluated after a stage: the keypoints network's student and
+        modular policy, or every policy of a heatmaps network."""
+        offered = policies_of(self.cfg.to_json()["transfer"])
+        return offered if self.tcfg.network == "heatmaps" else offered[:2]
+
     @torch.no_grad()
     def evaluate(self) -> dict[str, float]:
         """Success of the student and of the modular policy on the held-out training seeds."""
@@ -254,7 +260,7 @@ class Distillation:
         out = {}
         try:
             seeds = range(EVAL_SEED_BASE, EVAL_SEED_BASE + cfg.eval_episodes)
-            for kind in policies_of(cfg.to_json()["transfer"])[:2]:
+            for kind in self.evaluated():
                 act = transfer_policy(self.net, cfg.to_json(), kind)
                 summary = success_summary(rollout(env, act, seeds))
                 out.update({f"{kind}_{k}": v for k, v in summary.items()})

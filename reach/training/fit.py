@@ -1,6 +1,7 @@
 """The supervised fit of a perception network on labelled frames: state regression, the named
 keypoints (their soft-argmax positions and their maps against a Gaussian at each label),
-and for a student the teacher's actions (for the heatmaps network, its maps alone), under
+and for a student the teacher's actions (for the heatmaps network, its maps and, with a
+student, the actions), under
 colour jitter and a small random shift, with Adam on a cosine learning-rate schedule
 (``torch.optim.lr_scheduler.CosineAnnealingLR``)."""
 
@@ -74,9 +75,16 @@ def batch_losses(
 ) -> dict[str, torch.Tensor]:
     """The losses of one augmented batch: state, keypoints and heatmaps against the
     (shifted) keypoint ``pixels``, and the teacher's actions when the net has an action head;
-    for a :class:`HeatmapNet` (given each frame's target ``colors``) its heatmaps alone."""
+    for a :class:`HeatmapNet` (given each frame's target ``colors``) its heatmaps, and the
+    teacher's actions when it has an action head."""
     if isinstance(net, HeatmapNet):
-        return {"heatmap": heatmaps.heatmap_loss(net, net(batch, colors), pixels)}
+        if net.action_head is None:
+            return {"heatmap": heatmaps.heatmap_loss(net, net(batch, colors), pixels)}
+        logits, out = net.act_outputs(batch, colors)
+        return {
+            "heatmap": heatmaps.heatmap_loss(net, logits, pixels),
+            "action": action_loss(out, actions, discrete),
+        }
     predicted, out, points = net(batch)
     losses = {
         "state": state_loss(predicted, states, net.n_joints),

@@ -163,7 +163,7 @@ def collect_chunk(chunk: Chunk) -> Frames:
             seen_labels.append(label)
             if policy is not None:
                 seen_images.append(obs)
-                action = label if rng.random() < chunk.beta else policy(obs)
+                action = label if rng.random() < chunk.beta else policy(obs, info)
             else:
                 action = _random_action(env, rng) if rng.random() < chunk.explore else label
             actions.append(action)
@@ -193,15 +193,18 @@ def collect_chunk(chunk: Chunk) -> Frames:
     )
 
 
-def _student_policy(student: tuple[dict[str, Any], dict[str, Any]]) -> Callable[[np.ndarray], Any]:
-    """The greedy action function of a student network (one torch thread per worker)."""
+def _student_policy(
+    student: tuple[dict[str, Any], dict[str, Any]],
+) -> Callable[[np.ndarray, dict[str, Any]], Any]:
+    """The greedy action function ``(obs, info)`` of a student network (one torch thread per
+    worker); of ``info`` it reads the target's colour alone."""
     import torch
 
     from reach.agents.student import StudentPolicy
 
     torch.set_num_threads(1)
     policy = StudentPolicy.from_state(*student)
-    return lambda obs: policy.act(obs[None], eval_mode=True)[0]
+    return policy
 
 
 def collect_frames(

@@ -180,3 +180,36 @@ def test_the_policy_reads_only_the_readings_and_the_target_colour() -> None:
     policy(np.zeros((64, 64, 3), np.uint8), {k: info[k] for k in READINGS})
     np.testing.assert_allclose(policy.last_estimate, first)
     assert not np.allclose(first[-2:], room["target"])
+
+
+def test_a_heatmaps_student_acts_from_the_image_and_the_named_colour_alone() -> None:
+    from reach.agents.student import StudentPolicy
+
+    torch.manual_seed(0)
+    net = HeatmapNet(64, 3, actions=9)
+    images = torch.randint(0, 255, (2, 64, 64, 3), dtype=torch.uint8)
+    logits, out = net.act_outputs(images, torch.tensor([[0.9, 0.1, 0.1], [0.9, 0.1, 0.1]]))
+    assert logits.shape == (2, 5, 32, 32) and out.shape == (2, 9)
+    _, blue = net.act_outputs(images, torch.tensor([[0.1, 0.1, 0.9], [0.1, 0.1, 0.9]]))
+    assert not torch.allclose(out, blue), "the named colour reaches the action head"
+    # the imitation loss trains the encoder too, through the decoded keypoints and features
+    out.sum().backward()
+    assert net.down[0][0].weight.grad is not None and net.down[0][0].weight.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="no action head"):
+        HeatmapNet(64, 3).act_outputs(images, torch.zeros(2, 3))
+    from reach.training.fit import batch_losses
+
+    pixels, colors = torch.full((2, 5, 2), 30.0), torch.rand(2, 3)
+    losses = batch_losses(net, images, torch.zeros(2, 10), torch.tensor([1, 4]), pixels, True, colors)
+    assert set(losses) == {"heatmap", "action"} and losses["action"] > 0
+    assert set(batch_losses(HeatmapNet(64, 3), images, None, None, pixels, True, colors)) == {"heatmap"}
+
+    policy = StudentPolicy(net, discrete=True)
+    image = images[0].numpy()
+    room = {"target": np.array([0.1, 0.2]), "joint_angles": np.ones(3), "table": "wood", "step": 3}
+    red = {"target_color": np.array([0.9, 0.1, 0.1])}
+    action = policy(image, {**red, **room})
+    assert action == policy(image, red), "nothing of the room but the colour reaches the student"
+    assert policy.last_keypoints.shape == (5, 2)
+    with pytest.raises(ValueError, match="told the target's colour"):
+        policy.act(image[None])

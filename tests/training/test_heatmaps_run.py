@@ -1,6 +1,7 @@
 """Tier 3: a tiny run of the heatmaps perception network end to end through the CLI (teacher
 frames in rooms under the solvability rule, the fit, a checkpoint), its two policies through
-``reach eval``, and a perception checkpoint of another set-up refused in one line."""
+``reach eval``, a run with a student and a DAgger round, and a perception checkpoint of
+another set-up refused in one line."""
 
 from __future__ import annotations
 
@@ -72,6 +73,25 @@ def test_each_policy_of_a_heatmaps_run_evaluates_through_reach_eval(
         assert entry["perception"]["target_px"] >= 0
 
 
+def test_a_heatmaps_student_trains_by_dagger_and_evaluates_through_reach_eval(tmp_path: Path) -> None:
+    out = tmp_path / "student"
+    student = ["--transfer.student", "--transfer.dagger-rooms", "2", "--transfer.dagger-updates", "5"]
+    assert main(["train", "--out", str(out), *TINY[:-1], "1", *student]) == 0
+    metrics = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    keys = set().union(*metrics)
+    assert {"eval/student_success_rate", "eval/modular-readings_success_rate", "dagger/round"} <= keys
+    state = torch.load(out / "checkpoints" / "latest.pt", weights_only=True)["agent_state"]
+    assert state["stage"] == 2 and len(state["round_nets"]) == 1
+    assert any(k.startswith("action_head.") for k in state["net"])
+    result = tmp_path / "student.json"
+    args = ["eval", str(out), "--out", str(result), "--domains", "validation-00", "--episodes", "2"]
+    assert main([*args, "--policy", "student", "--no-progress"]) == 0
+    data = json.loads(result.read_text())
+    assert data["policy"] == "student"
+    entry = data["domains"]["validation-00"]
+    assert len(entry["per_episode"]) == 2 and entry["perception"]["target_px"] >= 0
+
+
 def test_a_perception_checkpoint_of_another_set_up_is_refused_in_one_line(
     heatmaps_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
@@ -111,5 +131,5 @@ def test_a_perception_checkpoint_of_another_set_up_is_refused_in_one_line(
     ]
     refused(argv, "conditioning 'none', not 'target_color'")
     refused(["eval", str(heatmaps_run), "--policy", "student", "--out", str(tmp_path / "g.json")], "offers")
-    refused(["train", "--out", str(tmp_path / "h"), *TINY[:-1], "1"], "set --transfer.dagger-rounds 0")
+    refused(["train", "--out", str(tmp_path / "h"), *TINY[:-1], "1"], "or add --transfer.student")
     assert not (tmp_path / "h").exists()
