@@ -32,3 +32,11 @@ def test_a_run_that_never_fills_its_replay_reports_no_growth() -> None:
 def test_tree_memory_counts_this_process() -> None:
     assert 10 < tree_rss_mb(os.getpid()) < 100_000
     assert tree_rss_mb(2**22 + 12345) == 0.0  # no such process
+
+
+def test_an_agent_that_is_not_an_rl_agent_is_refused_before_any_run(tmp_path) -> None:
+    from reach.bench.soak import BenchSoakConfig, run
+
+    with pytest.raises(ValueError, match="one of dqn, ddpg, sac, not 'ppo'"):
+        run(BenchSoakConfig(out=tmp_path / "soak", agent="ppo"))
+    assert not (tmp_path / "soak").exists()

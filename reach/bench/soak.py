@@ -24,6 +24,7 @@ import numpy as np
 
 from reach.bench.common import machine
 from reach.io import atomic_write_json
+from reach.runs.config import RL_AGENTS
 
 _STEP = re.compile(r"^train: (\d+)/")
 
@@ -43,7 +44,7 @@ class BenchSoakConfig:
     sample_every: float = 30.0
     """Seconds between samples."""
     agent: str = "dqn"
-    """Agent of the run: dqn or ddpg (its default settings otherwise)."""
+    """Agent of the run: dqn, ddpg or sac (its default settings otherwise)."""
     num_envs: int = 1
     """Parallel envs of the run (more than one: worker processes, counted in the memory)."""
     json_out: Path | None = None
@@ -160,8 +161,8 @@ def _print_summary(result: dict[str, Any], buffer_size: int) -> None:
 
 def run(cfg: BenchSoakConfig) -> dict[str, object]:
     """Start the run, sample it until it ends, print and write the summary."""
-    if cfg.agent not in ("dqn", "ddpg"):
-        raise ValueError(f"--agent must be dqn or ddpg, not {cfg.agent!r}")
+    if cfg.agent not in RL_AGENTS:
+        raise ValueError(f"--agent must be one of {', '.join(RL_AGENTS)}, not {cfg.agent!r}")
     if min(cfg.steps, cfg.seconds, cfg.buffer_size, cfg.num_envs) < 1 or not cfg.sample_every > 0:
         raise ValueError("steps, seconds, buffer_size and sample_every must be positive")
     if cfg.json_out is not None and not cfg.json_out.parent.is_dir():
