@@ -13,7 +13,8 @@ colours lies within the rule's arm and distractor distance
 target's colour over an area the rule does not bound. Photograph textures are recoloured
 by their two colours too, so they count the same way. It prints success and failure
 kinds in confuser rooms and in the others, and records for every episode the nearest
-surface colour and the nearest object (a distractor or an arm part) to the target's.
+surface colour and the nearest object (a distractor or an arm part) to the target's, and
+the target's contrast in the first frame in noise deviations (the rule's point 3).
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ def main() -> None:
             ]
             things += [(part, float(delta_e(target, np.asarray(sampled.colors[part])))) for part in ARM_PARTS]
             thing, thing_distance = min(things, key=lambda t: t[1])
+            contrast = env.unwrapped._renderer.probe(sampled)  # the rule's point 3, first frame
             rows.append(
                 {
                     "file": str(path),
@@ -75,6 +77,7 @@ def main() -> None:
                     "confuser": distance < MIN_TARGET_DELTA_E,
                     "nearest_object": thing,
                     "object_delta_e": thing_distance,
+                    "contrast_sigmas": contrast.contrast / contrast.noise,
                 }
             )
         env.close()
