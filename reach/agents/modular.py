@@ -88,8 +88,11 @@ class ModularPolicy:
         link_lengths: tuple[float, ...],
         target_depth_ratio: float,
         readings: bool = False,
+        median_frames: int = 0,
     ) -> None:
         self.net, self.controller, self.readings = net.eval(), controller, readings
+        self.median_frames = median_frames
+        self.frames: list[np.ndarray] = []
         self.link_lengths, self.depth_ratio = link_lengths, target_depth_ratio
         self.registration = CameraRegistration(net.image_size, target_depth_ratio)
         self.last_estimate: np.ndarray | None = None
@@ -115,10 +118,30 @@ class ModularPolicy:
             return lift_keypoints(pixels[None], size, self.link_lengths, self.depth_ratio)[0]
         if int(info.get("step", 0)) == 0:
             self.registration.reset()
+            self.frames = []
+        if self.median_frames:
+            pixels, confidence = self.median_target(obs, info, pixels, confidence)
         angles = np.asarray(info["joint_angles"], dtype=np.float64)
         arm = planar_chain(angles, self.link_lengths)
         target = self.registration.add(pixels, confidence, arm)
         return state_vector(angles, arm[-1], target).astype(np.float64)
+
+    def median_target(
+        self, obs: np.ndarray, info: dict[str, Any], pixels: np.ndarray, confidence: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The frame's keypoints with the target's replaced by the one found in the per-pixel
+        median of up to ``median_frames`` of the episode's frames so far, evenly spaced: camera
+        and target stay put while the arm moves away and the noise is drawn afresh each frame,
+        so the median shows the target with less noise and without the arm over it."""
+        self.frames.append(np.asarray(obs))
+        if len(self.frames) < 2:
+            return pixels, confidence
+        pick = np.unique(np.linspace(0, len(self.frames) - 1, self.median_frames).round().astype(int))
+        median = np.median(np.stack([self.frames[i] for i in pick]), axis=0).astype(np.uint8)
+        found, sure = self.keypoints(median, info)
+        pixels, confidence = pixels.copy(), confidence.copy()
+        pixels[-1], confidence[-1] = found[-1], sure[-1]
+        return pixels, confidence
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> Any:
         self.last_estimate = self.estimate(obs, {k: info[k] for k in READINGS if k in info})
