@@ -7,7 +7,8 @@ With ``readings``, as on a real arm: the joint angles come from the arm's own re
 them, so only the target is found in the camera image: the similarity that carries the
 arm's keypoints onto its known joint positions, fitted robustly over every frame of the
 episode so far, carries the target's keypoint onto the table
-(:class:`CameraRegistration`).
+(:class:`CameraRegistration`). With ``median_frames`` as well, the target's keypoint is
+found in the per-pixel median of the episode's frames so far (:meth:`ModularPolicy.median_target`).
 """
 
 from __future__ import annotations
@@ -66,6 +67,11 @@ class CameraRegistration:
         table = scale * np.asarray(self.targets) @ rotation.T + shift
         return weighted_median(table, np.asarray(self.target_weights))
 
+
+MEDIAN_FRAMES = 15
+"""Frames of the episode so far (evenly spaced) whose per-pixel median ``modular-readings-median``
+finds the target in: the noise of a median of n frames falls about as 1/sqrt(n), and 15
+images cost one more pass of the network and a median of 15 small images per step."""
 
 READINGS = ("joint_angles", "target_color", "step")
 """What a modular policy reads of ``info``: the arm's joint readings, the target's colour as

@@ -213,3 +213,45 @@ def test_a_heatmaps_student_acts_from_the_image_and_the_named_colour_alone() -> 
     assert policy.last_keypoints.shape == (5, 2)
     with pytest.raises(ValueError, match="told the target's colour"):
         policy.act(image[None])
+
+
+def test_the_median_policy_finds_the_target_in_the_median_of_the_frames_not_in_one_frame() -> None:
+    class Net:
+        """Places the target at the brightest pixel of channel 0; the arm's keypoints fixed."""
+
+        image_size = 64
+
+        def eval(self):
+            return self
+
+        def locate(self, images, colors):
+            flat = images[..., 0].reshape(len(images), -1).argmax(axis=1)
+            ys, xs = np.divmod(flat, 64)
+            arm = np.array([[32.0, 32.0], [40, 32], [48, 32], [56, 32]])
+            out = np.stack([np.vstack([arm, [[x + 0.5, y + 0.5]]]) for x, y in zip(xs, ys, strict=True)])
+            return out, np.ones((len(images), 5))
+
+    def frame(glare: tuple[int, int] | None) -> np.ndarray:
+        image = np.zeros((64, 64, 3), np.uint8)
+        image[10, 20, 0] = 200  # the target, still
+        if glare is not None:  # one frame's brighter spot: the arm's glint, a noise spike
+            image[glare[1], glare[0], 0] = 255
+        return image
+
+    plain = ModularPolicy(Net(), lambda s: np.zeros((1, 1)), (0.36, 0.37, 0.23), 1.0, readings=True)
+    median = ModularPolicy(
+        Net(), lambda s: np.zeros((1, 1)), (0.36, 0.37, 0.23), 1.0, readings=True, median_frames=15
+    )
+    info = {"joint_angles": np.zeros(3), "target_color": np.array([0.9, 0.1, 0.1])}
+    glares = [(50, 50), (5, 60), (60, 5), (40, 12), (12, 40)]
+    for policy in (plain, median):
+        for step, glare in enumerate(glares):
+            policy(frame(glare), {**info, "step": step})
+    # every frame's brightest pixel is a glare elsewhere: the per-frame estimates all miss,
+    # the median of the frames shows the still target alone
+    assert not np.allclose(plain.last_estimate[-2:], median.last_estimate[-2:])
+    found = median.registration.targets[-1] / median.depth_ratio
+    np.testing.assert_allclose(found, image_plane(np.array([20.5, 10.5]), 64))
+    # a new episode forgets the frames
+    median(frame(None), {**info, "step": 0})
+    assert len(median.frames) == 1
