@@ -138,13 +138,16 @@ class ModularPolicy:
         """The frame's keypoints with the target's replaced by the one found in the per-pixel
         median of up to ``median_frames`` of the episode's frames so far, evenly spaced: camera
         and target stay put while the arm moves away and the noise is drawn afresh each frame,
-        so the median shows the target with less noise and without the arm over it."""
+        so the median shows the target with less noise and without the arm over it. The
+        surer of the two views (by the target's confidence) is kept."""
         self.frames.append(np.asarray(obs))
         if len(self.frames) < 2:
             return pixels, confidence
         pick = np.unique(np.linspace(0, len(self.frames) - 1, self.median_frames).round().astype(int))
         median = np.median(np.stack([self.frames[i] for i in pick]), axis=0).astype(np.uint8)
         found, sure = self.keypoints(median, info)
+        if sure[-1] <= confidence[-1]:  # the frame itself is the surer view of the target
+            return pixels, confidence
         pixels, confidence = pixels.copy(), confidence.copy()
         pixels[-1], confidence[-1] = found[-1], sure[-1]
         return pixels, confidence

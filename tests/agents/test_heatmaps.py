@@ -217,7 +217,8 @@ def test_a_heatmaps_student_acts_from_the_image_and_the_named_colour_alone() -> 
 
 def test_the_median_policy_finds_the_target_in_the_median_of_the_frames_not_in_one_frame() -> None:
     class Net:
-        """Places the target at the brightest pixel of channel 0; the arm's keypoints fixed."""
+        """Places the target at the brightest pixel of channel 0, as sure as it outshines the
+        next brightest; the arm's keypoints fixed."""
 
         image_size = 64
 
@@ -229,7 +230,9 @@ def test_the_median_policy_finds_the_target_in_the_median_of_the_frames_not_in_o
             ys, xs = np.divmod(flat, 64)
             arm = np.array([[32.0, 32.0], [40, 32], [48, 32], [56, 32]])
             out = np.stack([np.vstack([arm, [[x + 0.5, y + 0.5]]]) for x, y in zip(xs, ys, strict=True)])
-            return out, np.ones((len(images), 5))
+            top = np.sort(images[..., 0].reshape(len(images), -1).astype(float), axis=1)[:, -2:]
+            sure = (top[:, 1] - top[:, 0]) / 255.0
+            return out, np.column_stack([np.ones((len(images), 4)), sure])
 
     def frame(glare: tuple[int, int] | None) -> np.ndarray:
         image = np.zeros((64, 64, 3), np.uint8)
@@ -247,8 +250,9 @@ def test_the_median_policy_finds_the_target_in_the_median_of_the_frames_not_in_o
     for policy in (plain, median):
         for step, glare in enumerate(glares):
             policy(frame(glare), {**info, "step": step})
-    # every frame's brightest pixel is a glare elsewhere: the per-frame estimates all miss,
-    # the median of the frames shows the still target alone
+    # every frame's brightest pixel is a glare elsewhere, barely brighter than the target:
+    # the per-frame estimates all miss; the median of the frames shows the still target
+    # alone, and surer
     assert not np.allclose(plain.last_estimate[-2:], median.last_estimate[-2:])
     found = median.registration.targets[-1] / median.depth_ratio
     np.testing.assert_allclose(found, image_plane(np.array([20.5, 10.5]), 64))
