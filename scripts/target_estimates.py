@@ -40,12 +40,6 @@ def main() -> None:
     parser.add_argument("--domain", default="randomized-broad")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=300, help="reach eval --seed whose episodes are played")
-    parser.add_argument(
-        "--median-frames",
-        type=int,
-        default=0,
-        help="find the target in the per-pixel median of up to this many of the episode's frames (0: off)",
-    )
     parser.add_argument("--json-out", type=Path)
     args = parser.parse_args()
 
@@ -65,7 +59,6 @@ def main() -> None:
     config = RunDir(args.run).read_config()
     env = make_env(config["task"], **env_kwargs_from(config, args.domain))
     act = policy_for(str(args.run), str(RunDir(args.run).latest), config, env, "modular-readings")
-    act.median_frames = args.median_frames
     radius = get_task(config["task"]).config.success_radius
     records = []
     for seed in episode_seeds(args.seed, args.episodes):
@@ -103,7 +96,6 @@ def main() -> None:
                 "run": str(args.run),
                 "domain": args.domain,
                 "seed": args.seed,
-                "median_frames": args.median_frames,
                 "kinds": dict(kinds),
                 "episodes": records,
             },

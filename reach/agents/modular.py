@@ -7,8 +7,7 @@ With ``readings``, as on a real arm: the joint angles come from the arm's own re
 them, so only the target is found in the camera image: the similarity that carries the
 arm's keypoints onto its known joint positions, fitted robustly over every frame of the
 episode so far, carries the target's keypoint onto the table
-(:class:`CameraRegistration`). With ``median_frames`` as well, the target's keypoint is
-found in the per-pixel median of the episode's frames so far (:meth:`ModularPolicy.median_target`).
+(:class:`CameraRegistration`).
 """
 
 from __future__ import annotations
@@ -68,11 +67,6 @@ class CameraRegistration:
         return weighted_median(table, np.asarray(self.target_weights))
 
 
-MEDIAN_FRAMES = 15
-"""Frames of the episode so far (evenly spaced) whose per-pixel median ``modular-readings-median``
-finds the target in: the noise of a median of n frames falls about as 1/sqrt(n), and 15
-images cost one more pass of the network and a median of 15 small images per step."""
-
 READINGS = ("joint_angles", "target_color", "step")
 """What a modular policy reads of ``info``: the arm's joint readings, the target's colour as
 the task names it, and the episode's step (0 after a reset). Nothing else of the room."""
@@ -94,11 +88,8 @@ class ModularPolicy:
         link_lengths: tuple[float, ...],
         target_depth_ratio: float,
         readings: bool = False,
-        median_frames: int = 0,
     ) -> None:
         self.net, self.controller, self.readings = net.eval(), controller, readings
-        self.median_frames = median_frames
-        self.frames: list[np.ndarray] = []
         self.link_lengths, self.depth_ratio = link_lengths, target_depth_ratio
         self.registration = CameraRegistration(net.image_size, target_depth_ratio)
         self.last_estimate: np.ndarray | None = None
@@ -124,33 +115,10 @@ class ModularPolicy:
             return lift_keypoints(pixels[None], size, self.link_lengths, self.depth_ratio)[0]
         if int(info.get("step", 0)) == 0:
             self.registration.reset()
-            self.frames = []
-        if self.median_frames:
-            pixels, confidence = self.median_target(obs, info, pixels, confidence)
         angles = np.asarray(info["joint_angles"], dtype=np.float64)
         arm = planar_chain(angles, self.link_lengths)
         target = self.registration.add(pixels, confidence, arm)
         return state_vector(angles, arm[-1], target).astype(np.float64)
-
-    def median_target(
-        self, obs: np.ndarray, info: dict[str, Any], pixels: np.ndarray, confidence: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The frame's keypoints with the target's replaced by the one found in the per-pixel
-        median of up to ``median_frames`` of the episode's frames so far, evenly spaced: camera
-        and target stay put while the arm moves away and the noise is drawn afresh each frame,
-        so the median shows the target with less noise and without the arm over it. The
-        surer of the two views (by the target's confidence) is kept."""
-        self.frames.append(np.asarray(obs))
-        if len(self.frames) < 2:
-            return pixels, confidence
-        pick = np.unique(np.linspace(0, len(self.frames) - 1, self.median_frames).round().astype(int))
-        median = np.median(np.stack([self.frames[i] for i in pick]), axis=0).astype(np.uint8)
-        found, sure = self.keypoints(median, info)
-        if sure[-1] <= confidence[-1]:  # the frame itself is the surer view of the target
-            return pixels, confidence
-        pixels, confidence = pixels.copy(), confidence.copy()
-        pixels[-1], confidence[-1] = found[-1], sure[-1]
-        return pixels, confidence
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> Any:
         self.last_estimate = self.estimate(obs, {k: info[k] for k in READINGS if k in info})

@@ -10,10 +10,8 @@ One network (:class:`reach.agents.perception.PerceptionNet`) is trained by
   and only the target from the camera image, fed to the controller.
 
 The ``heatmaps`` network (:class:`reach.agents.heatmaps.HeatmapNet`, told the target's
-colour) serves ``modular-readings`` (its default), ``modular`` and
-``modular-readings-median`` (``modular-readings`` with the target found in the per-pixel
-median of the episode's frames so far, :meth:`reach.agents.modular.ModularPolicy.median_target`),
-and with ``--transfer.student`` also a ``student`` through an action head of its own.
+colour) serves ``modular-readings`` (its default) and ``modular``, and with
+``--transfer.student`` also a ``student`` through an action head of its own.
 """
 
 from __future__ import annotations
@@ -28,7 +26,7 @@ from reach.agents.perception import PerceptionConfig
 
 POLICIES: tuple[str, ...] = ("student", "modular", "modular-readings")
 """The policies a transfer run of the ``keypoints`` network offers (``reach eval --policy``)."""
-HEATMAP_POLICIES: tuple[str, ...] = ("modular-readings", "modular", "modular-readings-median")
+HEATMAP_POLICIES: tuple[str, ...] = ("modular-readings", "modular")
 """The policies a run of the ``heatmaps`` network offers, its default first; one trained
 with a student (``--transfer.student``) offers ``student`` after them."""
 NETWORKS: tuple[str, ...] = ("keypoints", "heatmaps")

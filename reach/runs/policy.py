@@ -1,10 +1,9 @@
 """A trained run's greedy policy, built from its configuration and a checkpoint, once per
 process (evaluation workers play many chunks of episodes with it).
 
-RL runs (DQN, DDPG, SAC) have one policy. A transfer run has several (``student``,
-``modular``, ``modular-readings`` and, for the heatmaps network, ``modular-readings-median``:
-:mod:`reach.agents.transfer`); each of them also reports its perception error along the
-episodes (:class:`PerceptionProbe`).
+RL runs (DQN, DDPG) have one policy. A transfer run has three (``student``, ``modular``,
+``modular-readings``: :mod:`reach.agents.transfer`); each of them also reports its
+perception error along the episodes (:class:`PerceptionProbe`).
 """
 
 from __future__ import annotations
@@ -106,7 +105,7 @@ def check_perception(saved: dict[str, Any] | None, arguments: dict[str, Any], pa
 
 def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
     """The ``policy`` of a transfer run's network (see the module)."""
-    from reach.agents.modular import MEDIAN_FRAMES, ModularPolicy
+    from reach.agents.modular import ModularPolicy
     from reach.agents.perception import target_depth_ratio
     from reach.agents.student import StudentPolicy
     from reach.runs.config import action_mode_of
@@ -118,9 +117,7 @@ def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
     teacher = load_teacher(config["transfer"]["teacher"], config["task"], action_mode_of(config))
     task = get_task(config["task"]).config
     ratio = target_depth_ratio(config["task"])
-    readings = policy in ("modular-readings", "modular-readings-median")
-    median = MEDIAN_FRAMES if policy == "modular-readings-median" else 0
-    return ModularPolicy(net, teacher, task.link_lengths, ratio, readings=readings, median_frames=median)
+    return ModularPolicy(net, teacher, task.link_lengths, ratio, readings=policy == "modular-readings")
 
 
 class PerceptionProbe:

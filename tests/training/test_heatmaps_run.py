@@ -1,5 +1,5 @@
 """Tier 3: a tiny run of the heatmaps perception network end to end through the CLI (teacher
-frames in rooms under the solvability rule, the fit, a checkpoint), its policies through
+frames in rooms under the solvability rule, the fit, a checkpoint), its two policies through
 ``reach eval``, a run with a student and a DAgger round, and a perception checkpoint of
 another set-up refused in one line."""
 
@@ -60,7 +60,7 @@ def test_a_tiny_heatmaps_run_checkpoints_what_its_weights_were_made_for(heatmaps
     assert {"eval/modular-readings_success_rate", "eval/modular_success_rate", "loss/heatmap"} & keys
 
 
-@pytest.mark.parametrize("policy", ["modular-readings", "modular", "modular-readings-median"])
+@pytest.mark.parametrize("policy", ["modular-readings", "modular"])
 def test_each_policy_of_a_heatmaps_run_evaluates_through_reach_eval(
     heatmaps_run: Path, tmp_path: Path, policy: str
 ) -> None:
