@@ -58,8 +58,9 @@ def main() -> None:
                 for i in (1, 2)
                 if kind != "solid" or i == 1  # a solid texture shows its first colour only
             }
-            nearest = min(surfaces, key=lambda k: float(delta_e(target, surfaces[k][1])))
-            distance = float(delta_e(target, surfaces[nearest][1]))
+            distances = {k: float(delta_e(target, colour)) for k, (_, colour) in surfaces.items()}
+            nearest = min(distances, key=distances.get)
+            distance = distances[nearest]
             things = [
                 (shape, float(delta_e(target, np.asarray(c)))) for shape, _, _, c in sampled.distractors
             ]

@@ -104,7 +104,6 @@ class HeatmapNet(nn.Module):
         )
         self.head = nn.Conv2d(widths[0], self.keypoints, 1)
         self.map_size = image_size // 2
-        self.n_outputs = actions
         self.action_head = (
             nn.Sequential(
                 nn.Linear(3 * self.keypoints + widths[-1] + 3, STUDENT_HIDDEN),
@@ -122,8 +121,11 @@ class HeatmapNet(nn.Module):
         """Keypoint logits of uint8 HWC images given each image's target colour."""
         return self._maps(images, colors)[0]
 
-    def act_outputs(self, images: torch.Tensor, colors: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Keypoint logits and the action head's outputs (refused without an action head)."""
+    def act_outputs(
+        self, images: torch.Tensor, colors: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Keypoint logits, their decoded cell positions (:func:`decode`) and the action
+        head's outputs (refused without an action head)."""
         if self.action_head is None:
             raise ValueError("this heatmaps network has no action head (it was built without a student)")
         logits, bottleneck = self._maps(images, colors)
@@ -132,7 +134,7 @@ class HeatmapNet(nn.Module):
         features = torch.cat(
             [units.flatten(1), confidence, bottleneck.mean(dim=(2, 3)), colors.float()], dim=1
         )
-        return logits, self.action_head(features)
+        return logits, cells, self.action_head(features)
 
     def _maps(self, images: torch.Tensor, colors: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Keypoint logits and the bottleneck's features."""

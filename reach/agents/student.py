@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from reach.agents.heatmaps import decode
+from reach.agents.heatmaps import HeatmapNet
 from reach.agents.perception import PerceptionConfig, PerceptionNet
 
 
@@ -19,8 +19,6 @@ def build_network(kwargs: dict[str, Any]) -> Any:
     """The network of :func:`reach.agents.transfer.network_arguments`: a
     :class:`PerceptionNet`, or a :class:`reach.agents.heatmaps.HeatmapNet`."""
     if kwargs.get("network") == "heatmaps":
-        from reach.agents.heatmaps import HeatmapNet
-
         return HeatmapNet(kwargs["image_size"], kwargs["n_joints"], actions=kwargs.get("actions", 0))
     perception = {**kwargs["perception"], "channels": tuple(kwargs["perception"]["channels"])}
     return PerceptionNet(
@@ -60,8 +58,8 @@ class StudentPolicy:
         else:
             if colors is None:
                 raise ValueError("a heatmaps student is told the target's colour; none was given")
-            logits, out = self.net.act_outputs(images, torch.as_tensor(colors, dtype=torch.float32))
-            self.last_keypoints = self.net.to_pixels(decode(logits)[0][-1])
+            _, cells, out = self.net.act_outputs(images, torch.as_tensor(colors, dtype=torch.float32))
+            self.last_keypoints = self.net.to_pixels(cells[-1])
         if self.discrete:
             return out.argmax(dim=1).numpy().astype(np.int64)
         return torch.tanh(out).numpy().astype(np.float32)

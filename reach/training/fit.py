@@ -80,7 +80,7 @@ def batch_losses(
     if isinstance(net, HeatmapNet):
         if net.action_head is None:
             return {"heatmap": heatmaps.heatmap_loss(net, net(batch, colors), pixels)}
-        logits, out = net.act_outputs(batch, colors)
+        logits, _, out = net.act_outputs(batch, colors)
         return {
             "heatmap": heatmaps.heatmap_loss(net, logits, pixels),
             "action": action_loss(out, actions, discrete),

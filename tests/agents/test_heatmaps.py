@@ -188,9 +188,10 @@ def test_a_heatmaps_student_acts_from_the_image_and_the_named_colour_alone() -> 
     torch.manual_seed(0)
     net = HeatmapNet(64, 3, actions=9)
     images = torch.randint(0, 255, (2, 64, 64, 3), dtype=torch.uint8)
-    logits, out = net.act_outputs(images, torch.tensor([[0.9, 0.1, 0.1], [0.9, 0.1, 0.1]]))
+    logits, cells, out = net.act_outputs(images, torch.tensor([[0.9, 0.1, 0.1], [0.9, 0.1, 0.1]]))
     assert logits.shape == (2, 5, 32, 32) and out.shape == (2, 9)
-    _, blue = net.act_outputs(images, torch.tensor([[0.1, 0.1, 0.9], [0.1, 0.1, 0.9]]))
+    torch.testing.assert_close(cells, decode(logits)[0])
+    _, _, blue = net.act_outputs(images, torch.tensor([[0.1, 0.1, 0.9], [0.1, 0.1, 0.9]]))
     assert not torch.allclose(out, blue), "the named colour reaches the action head"
     # the imitation loss trains the encoder too, through the decoded keypoints and features
     out.sum().backward()
