@@ -40,6 +40,10 @@ def main() -> None:
     parser.add_argument("--domain", default="randomized-broad")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=300, help="reach eval --seed whose episodes are played")
+    parser.add_argument(
+        "--fusion", default="median", choices=("median", "maps"),
+        help="how the target is taken from the episode's frames (reach.agents.modular.FUSIONS)",
+    )  # fmt: skip
     parser.add_argument("--json-out", type=Path)
     args = parser.parse_args()
 
@@ -47,6 +51,7 @@ def main() -> None:
     import torch
 
     import reach  # noqa: F401  (GL backend, env registration)
+    from reach.agents.modular import CameraRegistration
     from reach.eval.harness import episode_seeds
     from reach.io import atomic_write_json
     from reach.runs.config import env_kwargs_from
@@ -59,6 +64,7 @@ def main() -> None:
     config = RunDir(args.run).read_config()
     env = make_env(config["task"], **env_kwargs_from(config, args.domain))
     act = policy_for(str(args.run), str(RunDir(args.run).latest), config, env, "modular-readings")
+    act.registration = CameraRegistration(act.net.image_size, act.depth_ratio, args.fusion)
     radius = get_task(config["task"]).config.success_radius
     records = []
     for seed in episode_seeds(args.seed, args.episodes):
@@ -96,6 +102,7 @@ def main() -> None:
                 "run": str(args.run),
                 "domain": args.domain,
                 "seed": args.seed,
+                "fusion": args.fusion,
                 "kinds": dict(kinds),
                 "episodes": records,
             },

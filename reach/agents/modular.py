@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from reach.agents.heatmaps import decode
 from reach.agents.perception import (
     PerceptionNet,
     image_plane,
@@ -28,17 +29,32 @@ from reach.agents.perception import (
 from reach.agents.teachers import state_vector
 from reach.sim.task import planar_chain
 
+FUSIONS: tuple[str, ...] = ("median", "maps")
+"""How :class:`CameraRegistration` takes the target from an episode's frames."""
+LOG_FLOOR = -12.0
+"""With ``fusion="maps"``, a frame's target log-probability is read as at least this (natural
+log; about the uniform map's ``log(1 / 6400)`` minus three): a frame in which the arm covers
+the target lowers the target's cell by a bounded amount instead of vetoing it."""
+
 
 class CameraRegistration:
     """The camera registered to the arm over an episode's frames, as a real arm with joint
     encoders does it: camera and target do not move in an episode, so every frame so far
     adds the arm's keypoints (image plane) against its joint positions by forward kinematics
     (table plane) to one robust similarity fit (:func:`robust_similarity`, weighted by each
-    keypoint's confidence), and the target is the confidence-weighted median of every
-    frame's target keypoint carried through that fit."""
+    keypoint's confidence), and the target is carried through that fit from the frames:
 
-    def __init__(self, image_size: int, target_depth_ratio: float) -> None:
-        self.image_size, self.depth_ratio = image_size, target_depth_ratio
+    - ``fusion="median"``: the confidence-weighted median of every frame's target keypoint;
+    - ``fusion="maps"``: the peak of the sum of every frame's target log-probability map
+      (each floored at :data:`LOG_FLOOR`). The camera and the target stay put while the
+      image noise is drawn afresh each frame, so the sum is the evidence of all the frames
+      together: a faint target that wins in few frames but scores in all of them wins,
+      where the median of per-frame peaks scattered over noise does not."""
+
+    def __init__(self, image_size: int, target_depth_ratio: float, fusion: str = "median") -> None:
+        if fusion not in FUSIONS:
+            raise ValueError(f"fusion: {' or '.join(FUSIONS)}, got {fusion!r}")
+        self.image_size, self.depth_ratio, self.fusion = image_size, target_depth_ratio, fusion
         self.reset()
 
     def reset(self) -> None:
@@ -48,11 +64,21 @@ class CameraRegistration:
         self.arm_weights: list[np.ndarray] = []
         self.targets: list[np.ndarray] = []  # the target keypoint, image plane at table depth
         self.target_weights: list[float] = []
+        self.evidence: torch.Tensor | None = None  # the summed target log-probability map
 
-    def add(self, pixels: np.ndarray, confidence: np.ndarray, arm_xy: np.ndarray) -> np.ndarray:
+    def add(
+        self,
+        pixels: np.ndarray,
+        confidence: np.ndarray,
+        arm_xy: np.ndarray,
+        target_map: torch.Tensor | None = None,
+        cell: float = 1.0,
+    ) -> np.ndarray:
         """Add one frame's keypoints ``(n + 2, 2)`` (base, joints, fingertip, target; pixels)
         with their confidences ``(n + 2,)`` and the arm's positions ``(n + 1, 2)`` from the
-        readings; returns the target's table position from every frame so far."""
+        readings (with ``fusion="maps"``, also the frame's target logits ``(h, w)`` and the
+        input pixels per map cell); returns the target's table position from every frame so
+        far."""
         p = image_plane(pixels, self.image_size)
         n1 = len(arm_xy)
         self.arm_image.append(p[:n1])
@@ -63,6 +89,15 @@ class CameraRegistration:
         scale, rotation, shift = robust_similarity(
             np.concatenate(self.arm_image), np.concatenate(self.arm_table), np.concatenate(self.arm_weights)
         )
+        if self.fusion == "maps":
+            if target_map is None:
+                raise ValueError("fusion 'maps' needs each frame's target map")
+            logp = torch.log_softmax(target_map.double().flatten(), dim=0).clamp_min(LOG_FLOOR)
+            logp = logp.view_as(target_map)
+            self.evidence = logp if self.evidence is None else self.evidence + logp
+            cells, _ = decode(self.evidence[None, None])
+            fused = (cells[0, 0].numpy() + 0.5) * cell
+            return scale * (image_plane(fused, self.image_size) * self.depth_ratio) @ rotation.T + shift
         table = scale * np.asarray(self.targets) @ rotation.T + shift
         return weighted_median(table, np.asarray(self.target_weights))
 
@@ -79,7 +114,8 @@ class ModularPolicy:
     ``net`` is a :class:`PerceptionNet` (keypoints without confidences) or a
     :class:`reach.agents.heatmaps.HeatmapNet` (told the target's colour, with a confidence
     per keypoint). With ``readings`` the camera is registered to the arm over the episode's
-    frames (:class:`CameraRegistration`)."""
+    frames (:class:`CameraRegistration`, taking the target by ``fusion``; ``maps`` needs a
+    heatmaps network)."""
 
     def __init__(
         self,
@@ -88,13 +124,18 @@ class ModularPolicy:
         link_lengths: tuple[float, ...],
         target_depth_ratio: float,
         readings: bool = False,
+        fusion: str = "median",
     ) -> None:
+        if fusion == "maps" and isinstance(net, PerceptionNet):
+            raise ValueError("fusion 'maps' needs a heatmaps network (this one has no target map)")
         self.net, self.controller, self.readings = net.eval(), controller, readings
         self.link_lengths, self.depth_ratio = link_lengths, target_depth_ratio
-        self.registration = CameraRegistration(net.image_size, target_depth_ratio)
+        self.registration = CameraRegistration(net.image_size, target_depth_ratio, fusion)
         self.last_estimate: np.ndarray | None = None
         self.last_keypoints: np.ndarray | None = None
+        self.last_target_map: torch.Tensor | None = None
 
+    @torch.no_grad()
     def keypoints(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         """The named keypoints' pixels ``(n + 2, 2)`` and confidences ``(n + 2,)`` of one image."""
         image = np.asarray(obs)[None]
@@ -102,8 +143,13 @@ class ModularPolicy:
             pixels = self.net.named_pixels(image)[0]
             return pixels, np.ones(len(pixels))
         color = np.asarray(info["target_color"], dtype=np.float32)[None]
-        pixels, confidence = self.net.locate(image, color)
-        return pixels[0], confidence[0]
+        if self.registration.fusion != "maps":
+            pixels, confidence = self.net.locate(image, color)
+            return pixels[0], confidence[0]
+        logits = self.net(torch.from_numpy(image), torch.from_numpy(color))
+        cells, confidence = decode(logits)
+        self.last_target_map = logits[0, -1]
+        return self.net.to_pixels(cells)[0], confidence[0].double().numpy()
 
     @torch.no_grad()
     def estimate(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
@@ -117,7 +163,9 @@ class ModularPolicy:
             self.registration.reset()
         angles = np.asarray(info["joint_angles"], dtype=np.float64)
         arm = planar_chain(angles, self.link_lengths)
-        target = self.registration.add(pixels, confidence, arm)
+        target = self.registration.add(
+            pixels, confidence, arm, self.last_target_map, getattr(self.net, "cell", 1.0)
+        )
         return state_vector(angles, arm[-1], target).astype(np.float64)
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> Any:

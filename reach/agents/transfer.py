@@ -26,9 +26,11 @@ from reach.agents.perception import PerceptionConfig
 
 POLICIES: tuple[str, ...] = ("student", "modular", "modular-readings")
 """The policies a transfer run of the ``keypoints`` network offers (``reach eval --policy``)."""
-HEATMAP_POLICIES: tuple[str, ...] = ("modular-readings", "modular")
+HEATMAP_POLICIES: tuple[str, ...] = ("modular-readings", "modular", "modular-readings-maps")
 """The policies a run of the ``heatmaps`` network offers, its default first; one trained
-with a student (``--transfer.student``) offers ``student`` after them."""
+with a student (``--transfer.student``) offers ``student`` after them. ``modular-readings-maps``
+is ``modular-readings`` taking the target from the sum of the episode's target maps instead
+of the median of its per-frame peaks (:class:`reach.agents.modular.CameraRegistration`)."""
 NETWORKS: tuple[str, ...] = ("keypoints", "heatmaps")
 PERCEPTION_KEYS: tuple[str, ...] = ("network", "image_size", "n_joints", "conditioning")
 """What a heatmaps checkpoint must share with the run that loads it (kept beside its weights)."""

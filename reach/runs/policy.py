@@ -117,7 +117,9 @@ def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
     teacher = load_teacher(config["transfer"]["teacher"], config["task"], action_mode_of(config))
     task = get_task(config["task"]).config
     ratio = target_depth_ratio(config["task"])
-    return ModularPolicy(net, teacher, task.link_lengths, ratio, readings=policy == "modular-readings")
+    readings = policy.startswith("modular-readings")
+    fusion = "maps" if policy == "modular-readings-maps" else "median"
+    return ModularPolicy(net, teacher, task.link_lengths, ratio, readings=readings, fusion=fusion)
 
 
 class PerceptionProbe:

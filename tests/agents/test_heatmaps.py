@@ -214,3 +214,36 @@ def test_a_heatmaps_student_acts_from_the_image_and_the_named_colour_alone() -> 
     assert policy.last_keypoints.shape == (5, 2)
     with pytest.raises(ValueError, match="told the target's colour"):
         policy.act(image[None])
+
+
+def test_fused_maps_find_a_faint_target_that_loses_most_single_frames() -> None:
+    """The camera is fixed; each frame's target map holds the true target faintly plus a
+    noise peak elsewhere that beats it. The median of per-frame peaks follows the noise;
+    the sum of the frames' log-probability maps finds the target."""
+    rng = np.random.default_rng(3)
+    size, cells = 64, 32
+    to_pixels = lambda xy: np.stack([xy[:, 0] * 20 + size / 2, size / 2 - xy[:, 1] * 20], axis=1)  # noqa: E731
+    target = np.array([0.55, 0.45])  # pixel (43, 23): the centre of cell (21, 11)
+    target_cell = (to_pixels(target[None])[0] / 2 - 0.5).round().astype(int)
+    median, maps = CameraRegistration(size, 1.0), CameraRegistration(size, 1.0, fusion="maps")
+    for _ in range(15):
+        arm = np.cumsum(np.vstack([[0, 0], rng.uniform(-0.3, 0.3, (3, 2))]), axis=0)
+        logits = torch.from_numpy(rng.normal(0.0, 1.0, (cells, cells)))
+        logits[target_cell[1], target_cell[0]] += 4.0  # the target, there in every frame
+        noise = rng.integers(0, cells, 2)
+        logits[noise[1], noise[0]] += 6.0  # a peak on the noise, somewhere new each frame
+        peak = np.unravel_index(int(logits.argmax()), logits.shape)
+        pixels = to_pixels(np.vstack([arm, target[None]]))
+        pixels[4] = (np.array([peak[1], peak[0]]) + 0.5) * 2  # the frame's own peak
+        from_median = median.add(pixels, np.ones(5), arm)
+        from_maps = maps.add(pixels, np.ones(5), arm, logits, cell=2.0)
+    assert np.linalg.norm(from_maps - target) < 0.05
+    assert np.linalg.norm(from_median - target) > 0.2
+
+
+def test_fusing_maps_needs_the_maps_and_a_known_fusion() -> None:
+    with pytest.raises(ValueError, match="fusion: median or maps"):
+        CameraRegistration(64, 1.0, fusion="mean")
+    reg = CameraRegistration(64, 1.0, fusion="maps")
+    with pytest.raises(ValueError, match="target map"):
+        reg.add(np.zeros((5, 2)), np.ones(5), np.zeros((4, 2)))

@@ -60,7 +60,7 @@ def test_a_tiny_heatmaps_run_checkpoints_what_its_weights_were_made_for(heatmaps
     assert {"eval/modular-readings_success_rate", "eval/modular_success_rate", "loss/heatmap"} & keys
 
 
-@pytest.mark.parametrize("policy", ["modular-readings", "modular"])
+@pytest.mark.parametrize("policy", ["modular-readings", "modular", "modular-readings-maps"])
 def test_each_policy_of_a_heatmaps_run_evaluates_through_reach_eval(
     heatmaps_run: Path, tmp_path: Path, policy: str
 ) -> None:
