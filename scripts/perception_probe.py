@@ -36,13 +36,16 @@ def main() -> None:
     parser.add_argument("--checks", type=int, default=4, help="evaluations along the fit")
     parser.add_argument("--workers", type=int, default=2, help="render workers")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--channels", default="16,32,64", help="widths of the encoder's last three stages (HeatmapConfig)"
+    )
     parser.add_argument("--json-out", help="write the figures here")
     args = parser.parse_args()
 
     import numpy as np
     import torch
 
-    from reach.agents.heatmaps import HeatmapNet, heatmap_loss
+    from reach.agents.heatmaps import HeatmapConfig, HeatmapNet, heatmap_loss
     from reach.io import atomic_write_text
     from reach.training.supervised import collect_frames, episode_seeds_for
     from reach.vision.validation import VALIDATION
@@ -65,7 +68,8 @@ def main() -> None:
 
     n = 3
     torch.manual_seed(args.seed)
-    net = HeatmapNet(args.size, n)
+    channels = tuple(int(c) for c in args.channels.split(","))
+    net = HeatmapNet(args.size, n, HeatmapConfig(channels))
     opt = torch.optim.Adam(net.parameters(), 1e-3)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, args.batches)
     rng = np.random.default_rng(args.seed)
@@ -109,6 +113,7 @@ def main() -> None:
         "rooms": args.rooms,
         "frames": len(train),
         "batch_size": args.batch_size,
+        "channels": list(channels),
         "weights": sum(p.numel() for p in net.parameters()),
         "render_s": round(render_s, 1),
         "seconds_per_batch": round(fit_s / args.batches, 4),

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from reach.agents.heatmaps import HeatmapNet
+from reach.agents.heatmaps import HeatmapConfig, HeatmapNet
 from reach.agents.perception import PerceptionConfig, PerceptionNet
 
 
@@ -19,7 +19,8 @@ def build_network(kwargs: dict[str, Any]) -> Any:
     """The network of :func:`reach.agents.transfer.network_arguments`: a
     :class:`PerceptionNet`, or a :class:`reach.agents.heatmaps.HeatmapNet`."""
     if kwargs.get("network") == "heatmaps":
-        return HeatmapNet(kwargs["image_size"], kwargs["n_joints"], actions=kwargs.get("actions", 0))
+        shape = HeatmapConfig(tuple(kwargs.get("channels", HeatmapConfig.channels)))
+        return HeatmapNet(kwargs["image_size"], kwargs["n_joints"], shape, actions=kwargs.get("actions", 0))
     perception = {**kwargs["perception"], "channels": tuple(kwargs["perception"]["channels"])}
     return PerceptionNet(
         kwargs["image_size"], kwargs["n_joints"], PerceptionConfig(**perception), kwargs["actions"]

@@ -22,6 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from reach.agents.heatmaps import HeatmapConfig
 from reach.agents.perception import PerceptionConfig
 
 POLICIES: tuple[str, ...] = ("student", "modular", "modular-readings")
@@ -83,6 +84,8 @@ class TransferConfig:
     """Perception network: soft-argmax keypoints (the first n_joints + 2 named)."""
     hidden: int = PerceptionConfig.hidden
     """Perception network: units of the heads' hidden layers."""
+    heatmap_channels: tuple[int, int, int] = HeatmapConfig.channels
+    """Heatmaps network: widths of its encoder's last three stages (the decoder mirrors them)."""
 
     @property
     def perception(self) -> PerceptionConfig:
@@ -119,6 +122,7 @@ class TransferConfig:
         if not self.action_weight >= 0:
             raise ValueError(f"transfer.action_weight: must be >= 0, got {self.action_weight}")
         self.perception.validate()
+        HeatmapConfig(tuple(self.heatmap_channels)).validate()
         if self.teacher != "oracle" and not (Path(self.teacher) / "config.json").is_file():
             raise ValueError(
                 f"transfer.teacher: oracle or the directory of a state-observation run; "
@@ -135,6 +139,7 @@ def network_arguments(image_size: int, n_joints: int, cfg: TransferConfig) -> di
             "image_size": image_size,
             "n_joints": n_joints,
             "conditioning": "target_color",
+            "channels": list(cfg.heatmap_channels),
         }
         return {**heatmaps, "actions": actions, "discrete": cfg.discrete} if cfg.student else heatmaps
     return {

@@ -247,3 +247,17 @@ def test_fusing_maps_needs_the_maps_and_a_known_fusion() -> None:
     reg = CameraRegistration(64, 1.0, fusion="maps")
     with pytest.raises(ValueError, match="target map"):
         reg.add(np.zeros((5, 2)), np.ones(5), np.zeros((4, 2)))
+
+
+def test_the_heatmaps_width_is_a_setting_and_older_runs_build_the_default() -> None:
+    from reach.agents.student import build_network
+    from reach.agents.transfer import TransferConfig, network_arguments
+
+    cfg = TransferConfig(network="heatmaps", dagger_rounds=0, heatmap_channels=(24, 48, 96))
+    arguments = network_arguments(64, 3, cfg)
+    assert arguments["channels"] == [24, 48, 96]
+    assert build_network(arguments).head.in_channels == 24
+    older = {k: v for k, v in arguments.items() if k != "channels"}  # saved before the setting
+    assert build_network(older).head.in_channels == 16
+    with pytest.raises(ValueError, match=r"heatmaps\.channels"):
+        TransferConfig(network="heatmaps", dagger_rounds=0, heatmap_channels=(24, 0, 96)).validate()
