@@ -44,6 +44,7 @@ STUDENT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_[0-9]*.json"
 MODULAR_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_seed100_*.json"
 STUDENT_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_seed100_*.json"
 HEATMAPS_HELD_OUT = f"{R}/transfer2/eval_heatmaps160_s[0-9]_modular-readings_seed100_*.json"
+MAPS_HELD_OUT = f"{R}/transfer2/eval_heatmaps160_s[0-9]_modular-readings-maps_seed100_*.json"
 
 
 def scored(recipe: str, eval_seed: int) -> str:
@@ -85,6 +86,8 @@ ROWS = (
     Row("transfer-broad", STUDENT_HELD_OUT, "realistic", policy="student"),
     Row("transfer-heatmaps", HEATMAPS_HELD_OUT, "randomized-broad", policy="modular-readings"),
     Row("transfer-heatmaps", HEATMAPS_HELD_OUT, "realistic", policy="modular-readings"),
+    Row("transfer-heatmaps", MAPS_HELD_OUT, "randomized-broad", policy="modular-readings-maps"),
+    Row("transfer-heatmaps", MAPS_HELD_OUT, "realistic", policy="modular-readings-maps"),
 )
 
 
