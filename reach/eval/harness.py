@@ -57,7 +57,8 @@ class EvalConfig:
     """Worker processes."""
     policy: str | None = None
     """Which of the run's policies: a transfer run offers student (its default), modular and
-    modular-readings; an RL run its greedy policy."""
+    modular-readings; a heatmaps run modular-readings (its default), modular,
+    modular-readings-maps and, with a student, student; an RL run its greedy policy."""
     worker_timeout: float = 600.0
     """Seconds a worker may spend on one unit of 10 episodes before it is reported stuck
     (and the evaluation stops, keeping what finished)."""
