@@ -72,13 +72,11 @@ class CameraRegistration:
         confidence: np.ndarray,
         arm_xy: np.ndarray,
         target_map: torch.Tensor | None = None,
-        cell: float = 1.0,
     ) -> np.ndarray:
         """Add one frame's keypoints ``(n + 2, 2)`` (base, joints, fingertip, target; pixels)
         with their confidences ``(n + 2,)`` and the arm's positions ``(n + 1, 2)`` from the
-        readings (with ``fusion="maps"``, also the frame's target logits ``(h, w)`` and the
-        input pixels per map cell); returns the target's table position from every frame so
-        far."""
+        readings (with ``fusion="maps"``, also the frame's target logits ``(m, m)``, a map
+        spanning the image); returns the target's table position from every frame so far."""
         p = image_plane(pixels, self.image_size)
         n1 = len(arm_xy)
         self.arm_image.append(p[:n1])
@@ -96,7 +94,7 @@ class CameraRegistration:
             logp = logp.view_as(target_map)
             self.evidence = logp if self.evidence is None else self.evidence + logp
             cells, _ = decode(self.evidence[None, None])
-            fused = (cells[0, 0].numpy() + 0.5) * cell
+            fused = (cells[0, 0].numpy() + 0.5) * (self.image_size / target_map.shape[-1])
             return scale * (image_plane(fused, self.image_size) * self.depth_ratio) @ rotation.T + shift
         table = scale * np.asarray(self.targets) @ rotation.T + shift
         return weighted_median(table, np.asarray(self.target_weights))
@@ -163,9 +161,7 @@ class ModularPolicy:
             self.registration.reset()
         angles = np.asarray(info["joint_angles"], dtype=np.float64)
         arm = planar_chain(angles, self.link_lengths)
-        target = self.registration.add(
-            pixels, confidence, arm, self.last_target_map, getattr(self.net, "cell", 1.0)
-        )
+        target = self.registration.add(pixels, confidence, arm, self.last_target_map)
         return state_vector(angles, arm[-1], target).astype(np.float64)
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> Any:

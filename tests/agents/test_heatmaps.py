@@ -236,7 +236,7 @@ def test_fused_maps_find_a_faint_target_that_loses_most_single_frames() -> None:
         pixels = to_pixels(np.vstack([arm, target[None]]))
         pixels[4] = (np.array([peak[1], peak[0]]) + 0.5) * 2  # the frame's own peak
         from_median = median.add(pixels, np.ones(5), arm)
-        from_maps = maps.add(pixels, np.ones(5), arm, logits, cell=2.0)
+        from_maps = maps.add(pixels, np.ones(5), arm, logits)  # 32 cells over 64 pixels
     assert np.linalg.norm(from_maps - target) < 0.05
     assert np.linalg.norm(from_median - target) > 0.2
 
