@@ -49,10 +49,10 @@ class HeatmapConfig:
     """Widths of the encoder's last three stages (the decoder mirrors them); the stages
     before them, which only larger inputs have, take the first width."""
 
-    def validate(self) -> None:
-        """Refuse shapes that cannot be built, naming the field."""
+    def validate(self, field: str = "heatmaps.channels") -> None:
+        """Refuse shapes that cannot be built, naming the field (as the caller's option calls it)."""
         if len(self.channels) != 3 or min(self.channels) < 1:
-            raise ValueError(f"heatmaps.channels: three positive widths, got {self.channels}")
+            raise ValueError(f"{field}: three positive widths, got {self.channels}")
 
 
 def levels_for(image_size: int) -> int:

@@ -122,7 +122,7 @@ class TransferConfig:
         if not self.action_weight >= 0:
             raise ValueError(f"transfer.action_weight: must be >= 0, got {self.action_weight}")
         self.perception.validate()
-        HeatmapConfig(tuple(self.heatmap_channels)).validate()
+        HeatmapConfig(tuple(self.heatmap_channels)).validate("transfer.heatmap_channels")
         if self.teacher != "oracle" and not (Path(self.teacher) / "config.json").is_file():
             raise ValueError(
                 f"transfer.teacher: oracle or the directory of a state-observation run; "

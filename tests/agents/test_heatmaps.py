@@ -259,5 +259,5 @@ def test_the_heatmaps_width_is_a_setting_and_older_runs_build_the_default() -> N
     assert build_network(arguments).head.in_channels == 24
     older = {k: v for k, v in arguments.items() if k != "channels"}  # saved before the setting
     assert build_network(older).head.in_channels == 16
-    with pytest.raises(ValueError, match=r"heatmaps\.channels"):
+    with pytest.raises(ValueError, match=r"^transfer\.heatmap_channels: three positive widths"):
         TransferConfig(network="heatmaps", dagger_rounds=0, heatmap_channels=(24, 0, 96)).validate()
