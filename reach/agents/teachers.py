@@ -9,7 +9,8 @@ A greedy step toward the target in the plane gets stuck at the joint limits (the
 joint cannot turn through the back of its range), so both teachers plan in joint space:
 of the poses whose fingertip lies on the target (inverse kinematics over the redundant
 last-link orientation, elbow up and down, inside the limits) they head for the one
-nearest the current pose. The joint box is convex, so the straight way there never
+nearest the current pose, and for a target beyond reach (an estimate of one) they stretch
+out toward it (:func:`planned_pose`). The joint box is convex, so the straight way there never
 leaves the limits.
 
 - :class:`PlannedReachTeacher` (discrete actions): of the joint steps toward that pose,
@@ -116,6 +117,21 @@ def nearest_pose(
     return poses[int(np.argmin(np.linalg.norm(poses - angles[None], ord=order, axis=1)))]
 
 
+def planned_pose(angles: np.ndarray, target: np.ndarray, task: ArmTaskConfig, order: float) -> np.ndarray:
+    """The pose a teacher heads for: :func:`nearest_pose` when a pose reaches ``target``,
+    otherwise the arm stretched out along the target's bearing (the base joint clipped to
+    its limits), whose fingertip lies nearest a target beyond its reach. A true target is
+    always reachable (:func:`reach.sim.task.sample_episode`); an estimate of one may lie a
+    few centimetres beyond reach, where a greedy step stalls in a local minimum."""
+    goal = nearest_pose(angles, target, task, order)
+    if goal is not None:
+        return goal
+    goal = np.zeros(task.n_joints)
+    low, high = task.joint_limits[0]
+    goal[0] = np.clip(np.arctan2(target[1], target[0]), low, high)
+    return goal
+
+
 @dataclass(frozen=True)
 class PlannedReachTeacher:
     """Discrete actions of Zhang et al.'s set (action ``3*j + k`` moves joint ``j`` by
@@ -144,14 +160,12 @@ class PlannedReachTeacher:
         cfg = self.task
         angles, _, target = split_state(state, cfg.n_joints)
         distances = self.predicted_distances(state)
-        goal = nearest_pose(angles, target, cfg, order=1)
-        if goal is not None:
-            gap = goal - angles
-            toward = [3 * j + (2 if gap[j] > 0 else 0) for j in range(cfg.n_joints)]
-            toward = [a for a in toward if abs(gap[a // 3]) > cfg.joint_step / 2]
-            if toward:
-                return int(min(toward, key=lambda a: (distances[a], a)))
-        return int(np.argmin(distances))  # at the planned pose (or none): the nearest step or hold
+        gap = planned_pose(angles, target, cfg, order=1) - angles
+        toward = [3 * j + (2 if gap[j] > 0 else 0) for j in range(cfg.n_joints)]
+        toward = [a for a in toward if abs(gap[a // 3]) > cfg.joint_step / 2]
+        if toward:
+            return int(min(toward, key=lambda a: (distances[a], a)))
+        return int(np.argmin(distances))  # at the planned pose: the nearest step or hold
 
     def act(self, states: np.ndarray) -> np.ndarray:
         """Actions ``(B,)`` for a batch of state vectors ``(B, 2n + 4)``."""
@@ -168,10 +182,7 @@ class PlannedReachContinuousTeacher:
         """The action for one state vector."""
         cfg = self.task
         angles, _, target = split_state(state, cfg.n_joints)
-        goal = nearest_pose(angles, target, cfg, order=np.inf)
-        if goal is None:  # out of reach: stretch toward it
-            goal = np.full(cfg.n_joints, 0.0)
-            goal[0] = np.arctan2(target[1], target[0])
+        goal = planned_pose(angles, target, cfg, order=np.inf)
         return np.clip((goal - angles) / cfg.max_joint_change, -1.0, 1.0).astype(np.float32)
 
     def act(self, states: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from reach.agents.teachers import (
 from reach.eval.harness import episode_seeds
 from reach.runs.rollout import rollout
 from reach.sim import get_task, make_env
-from reach.sim.task import planar_chain
+from reach.sim.task import apply_discrete, planar_chain
 
 ARM = get_task("reach-3dof").config
 
@@ -65,6 +65,21 @@ def test_the_discrete_teacher_steps_toward_a_pose_on_the_target() -> None:
     # on the target itself it holds (or steps no further away)
     d = teacher.predicted_distances(state_vector(angles, tip, tip))
     assert d[teacher.act(state_vector(angles, tip, tip)[None])[0]] == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("start", [(-2.0, 2.0, 1.5), (2.5, -2.0, 0.5), (0.0, 2.4, 2.4)])
+def test_the_discrete_teacher_stretches_toward_an_estimate_beyond_reach(start: tuple[float, ...]) -> None:
+    """An estimated target 3 cm beyond reach: the arm stretches out along its bearing and
+    ends 3 cm from it, within the success radius, where a greedy step stalls farther off."""
+    teacher = PlannedReachTeacher(ARM)
+    target = np.array([np.cos(-0.5), np.sin(-0.5)]) * (sum(ARM.link_lengths) + 0.03)
+    angles = np.array(start)
+    for _ in range(100):
+        tip = planar_chain(angles, ARM.link_lengths)[-1]
+        action = teacher.act(state_vector(angles, tip, target)[None])[0]
+        angles = apply_discrete(angles, int(action), ARM.joint_step, ARM.joint_limits)
+    distance = np.linalg.norm(planar_chain(angles, ARM.link_lengths)[-1] - target)
+    assert distance == pytest.approx(0.03, abs=1e-6)
 
 
 def test_the_continuous_teacher_moves_every_joint_at_most_one_full_action() -> None:
