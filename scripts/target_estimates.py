@@ -44,6 +44,10 @@ def main() -> None:
         "--fusion", default="median", choices=("median", "maps"),
         help="how the target is taken from the episode's frames (reach.agents.modular.FUSIONS)",
     )  # fmt: skip
+    parser.add_argument(
+        "--least-squares", action="store_true",
+        help="register the camera by reweighted least squares alone, without the consensus search",
+    )  # fmt: skip
     parser.add_argument("--json-out", type=Path)
     args = parser.parse_args()
 
@@ -52,6 +56,7 @@ def main() -> None:
 
     import reach  # noqa: F401  (GL backend, env registration)
     from reach.agents.modular import CameraRegistration
+    from reach.agents.perception import arm_radius
     from reach.eval.harness import episode_seeds
     from reach.io import atomic_write_json
     from reach.runs.config import env_kwargs_from
@@ -64,7 +69,8 @@ def main() -> None:
     config = RunDir(args.run).read_config()
     env = make_env(config["task"], **env_kwargs_from(config, args.domain))
     act = policy_for(str(args.run), str(RunDir(args.run).latest), config, env, "modular-readings")
-    act.registration = CameraRegistration(act.net.image_size, act.depth_ratio, args.fusion)
+    consensus = None if args.least_squares else arm_radius(config["task"])
+    act.registration = CameraRegistration(act.net.image_size, act.depth_ratio, args.fusion, consensus)
     radius = get_task(config["task"]).config.success_radius
     records = []
     for seed in episode_seeds(args.seed, args.episodes):
@@ -103,6 +109,7 @@ def main() -> None:
                 "domain": args.domain,
                 "seed": args.seed,
                 "fusion": args.fusion,
+                "consensus": not args.least_squares,
                 "kinds": dict(kinds),
                 "episodes": records,
             },

@@ -5,7 +5,7 @@ run's teacher), after Zhang et al. 2017's modular deep Q networks.
 With ``readings``, as on a real arm: the joint angles come from the arm's own readings
 (``info["joint_angles"]``, the simulator's) and the fingertip from forward kinematics of
 them, so only the target is found in the camera image: the similarity that carries the
-arm's keypoints onto its known joint positions, fitted robustly over every frame of the
+arm's keypoints onto its known joint positions, fitted by consensus over every frame of the
 episode so far, carries the target's keypoint onto the table
 (:class:`CameraRegistration`).
 """
@@ -21,6 +21,7 @@ import torch
 from reach.agents.heatmaps import decode
 from reach.agents.perception import (
     PerceptionNet,
+    consensus_similarity,
     image_plane,
     lift_keypoints,
     robust_similarity,
@@ -49,12 +50,22 @@ class CameraRegistration:
       (each floored at :data:`LOG_FLOOR`). The camera and the target stay put while the
       image noise is drawn afresh each frame, so the sum is the evidence of all the frames
       together: a faint target that wins in few frames but scores in all of them wins,
-      where the median of per-frame peaks scattered over noise does not."""
+      where the median of per-frame peaks scattered over noise does not.
 
-    def __init__(self, image_size: int, target_depth_ratio: float, fusion: str = "median") -> None:
+    With ``consensus`` (metres), the fit is :func:`reach.agents.perception.consensus_similarity`
+    with that inlier distance, in place of the reweighted least squares alone."""
+
+    def __init__(
+        self,
+        image_size: int,
+        target_depth_ratio: float,
+        fusion: str = "median",
+        consensus: float | None = None,
+    ) -> None:
         if fusion not in FUSIONS:
             raise ValueError(f"fusion: {' or '.join(FUSIONS)}, got {fusion!r}")
         self.image_size, self.depth_ratio, self.fusion = image_size, target_depth_ratio, fusion
+        self.consensus = consensus
         self.reset()
 
     def reset(self) -> None:
@@ -84,9 +95,16 @@ class CameraRegistration:
         self.arm_weights.append(np.asarray(confidence[:n1], dtype=np.float64))
         self.targets.append(p[n1] * self.depth_ratio)
         self.target_weights.append(float(confidence[n1]))
-        scale, rotation, shift = robust_similarity(
-            np.concatenate(self.arm_image), np.concatenate(self.arm_table), np.concatenate(self.arm_weights)
+        fit = (
+            np.concatenate(self.arm_image),
+            np.concatenate(self.arm_table),
+            np.concatenate(self.arm_weights),
         )
+        if self.consensus is None:
+            scale, rotation, shift = robust_similarity(*fit)
+        else:
+            frames = np.repeat(np.arange(len(self.arm_image)), n1)
+            scale, rotation, shift = consensus_similarity(*fit, frames, self.consensus)
         if self.fusion == "maps":
             if target_map is None:
                 raise ValueError("fusion 'maps' needs each frame's target map")
@@ -112,8 +130,8 @@ class ModularPolicy:
     ``net`` is a :class:`PerceptionNet` (keypoints without confidences) or a
     :class:`reach.agents.heatmaps.HeatmapNet` (told the target's colour, with a confidence
     per keypoint). With ``readings`` the camera is registered to the arm over the episode's
-    frames (:class:`CameraRegistration`, taking the target by ``fusion``; ``maps`` needs a
-    heatmaps network)."""
+    frames (:class:`CameraRegistration`, taking the target by ``fusion``, ``maps`` needing a
+    heatmaps network, and fitting the camera by consensus within ``consensus`` metres)."""
 
     def __init__(
         self,
@@ -123,12 +141,13 @@ class ModularPolicy:
         target_depth_ratio: float,
         readings: bool = False,
         fusion: str = "median",
+        consensus: float | None = None,
     ) -> None:
         if fusion == "maps" and isinstance(net, PerceptionNet):
             raise ValueError("fusion 'maps' needs a heatmaps network (this one has no target map)")
         self.net, self.controller, self.readings = net.eval(), controller, readings
         self.link_lengths, self.depth_ratio = link_lengths, target_depth_ratio
-        self.registration = CameraRegistration(net.image_size, target_depth_ratio, fusion)
+        self.registration = CameraRegistration(net.image_size, target_depth_ratio, fusion, consensus)
         self.last_estimate: np.ndarray | None = None
         self.last_keypoints: np.ndarray | None = None
         self.last_target_map: torch.Tensor | None = None

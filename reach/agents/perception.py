@@ -284,6 +284,46 @@ def robust_similarity(
     return fit
 
 
+def consensus_similarity(
+    source: np.ndarray,
+    target: np.ndarray,
+    weights: np.ndarray,
+    groups: np.ndarray,
+    threshold: float,
+    recent: int = 32,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """:func:`robust_similarity` on the consensus set of a hypothesise-and-verify search
+    (RANSAC, exhaustive): every pair of points within one of the ``recent`` latest groups
+    (frames; ``groups`` labels each point) fixes a similarity; the one under which the points
+    within ``threshold`` of their targets weigh most wins, and the fit is taken on those
+    points alone. Where two of a frame's four keypoints are wrong, half the points are off,
+    more than a reweighted least-squares fit survives; a pair of right ones still finds
+    the camera, and the frames agree on it."""
+    source = np.asarray(source, dtype=np.float64)
+    target = np.asarray(target, dtype=np.float64)
+    weights = np.asarray(weights, dtype=np.float64)
+    groups = np.asarray(groups)
+    w_src, w_dst = source @ np.array([1.0, 1j]), target @ np.array([1.0, 1j])  # points as complex numbers
+    firsts, seconds = [], []
+    for g in np.unique(groups)[-recent:]:
+        members = np.flatnonzero(groups == g)
+        i, j = np.triu_indices(len(members), k=1)
+        firsts.append(members[i])
+        seconds.append(members[j])
+    i, j = np.concatenate(firsts), np.concatenate(seconds)
+    apart = np.abs(w_src[j] - w_src[i]) > 1e-9
+    i, j = i[apart], j[apart]
+    if not len(i):
+        return robust_similarity(source, target, weights)
+    a = (w_dst[j] - w_dst[i]) / (w_src[j] - w_src[i])  # scale and rotation, z -> a z + b
+    b = w_dst[i] - a * w_src[i]
+    inside = np.abs(a[:, None] * w_src[None] + b[:, None] - w_dst[None]) < threshold
+    best = inside[int(np.argmax(inside @ weights))]
+    if best.sum() < 2:
+        return robust_similarity(source, target, weights)
+    return robust_similarity(source[best], target[best], weights[best])
+
+
 def weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Per-coordinate weighted median of ``values`` ``(N, D)`` with ``weights`` ``(N,)``: the
     first value, in sorted order, at which the cumulative weight reaches half the total."""
@@ -297,6 +337,31 @@ def weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
         cumulative = np.cumsum(w[order])
         out[d] = values[order[np.searchsorted(cumulative, 0.5 * cumulative[-1])], d]
     return out
+
+
+@functools.cache
+def arm_radius(task: str) -> float:
+    """The radius of the arm's thickest part (links, joints and fingertip; metres), from the
+    task's scene as built: a keypoint within it of its joint still lies on the arm there,
+    the inlier distance of the camera's consensus fit (:func:`consensus_similarity`)."""
+    import mujoco
+
+    from reach.sim import make_env
+    from reach.sim.model import ARM_PREFIX
+
+    env = make_env(task, obs_mode="state")
+    try:
+        model = env.unwrapped.physics.model
+        arm = [
+            float(model.geom_size[g, 0])
+            for g in range(model.ngeom)
+            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith(ARM_PREFIX)
+            and int(model.geom_type[g])
+            in (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_SPHERE))
+        ]
+    finally:
+        env.close()
+    return max(arm)
 
 
 @functools.cache

@@ -106,7 +106,7 @@ def check_perception(saved: dict[str, Any] | None, arguments: dict[str, Any], pa
 def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
     """The ``policy`` of a transfer run's network (see the module)."""
     from reach.agents.modular import ModularPolicy
-    from reach.agents.perception import target_depth_ratio
+    from reach.agents.perception import arm_radius, target_depth_ratio
     from reach.agents.student import StudentPolicy
     from reach.runs.config import action_mode_of
     from reach.runs.teachers import load_teacher
@@ -119,7 +119,15 @@ def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
     ratio = target_depth_ratio(config["task"])
     readings = policy.startswith("modular-readings")
     fusion = "maps" if policy == "modular-readings-maps" else "median"
-    return ModularPolicy(net, teacher, task.link_lengths, ratio, readings=readings, fusion=fusion)
+    return ModularPolicy(
+        net,
+        teacher,
+        task.link_lengths,
+        ratio,
+        readings=readings,
+        fusion=fusion,
+        consensus=arm_radius(config["task"]),
+    )
 
 
 class PerceptionProbe:

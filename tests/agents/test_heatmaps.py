@@ -10,7 +10,7 @@ import torch
 
 from reach.agents.heatmaps import HeatmapNet, decode, heatmap_loss, levels_for
 from reach.agents.modular import READINGS, CameraRegistration, ModularPolicy
-from reach.agents.perception import image_plane, robust_similarity, weighted_median
+from reach.agents.perception import consensus_similarity, image_plane, robust_similarity, weighted_median
 
 
 def test_decode_takes_one_of_two_peaks_never_their_mean() -> None:
@@ -118,6 +118,33 @@ def test_the_robust_fit_recovers_a_known_similarity_from_noisy_points_with_outli
 
     plain_scale, _, _ = similarity(source, target)
     assert abs(plain_scale - 0.02) > abs(scale - 0.02)  # least squares alone is pulled off
+
+
+def test_the_consensus_fit_finds_the_camera_when_half_of_every_frames_keypoints_are_wrong() -> None:
+    """Four keypoints a frame, the two middle joints far off in every frame (the network on
+    another thing): reweighted least squares is pulled off, the consensus of pairs is not."""
+    rng = np.random.default_rng(5)
+    truth = (0.018, -0.15, np.array([0.12, 0.28]))
+    source, target, frames = [], [], []
+    for f in range(12):
+        arm = np.cumsum(np.vstack([[0, 0], rng.uniform(-0.3, 0.3, (3, 2))]), axis=0)
+        pixels = (arm - truth[2]) @ np.array(  # the image plane the similarity maps from
+            [[np.cos(truth[1]), -np.sin(truth[1])], [np.sin(truth[1]), np.cos(truth[1])]]
+        ) / truth[0] + rng.normal(0, 0.3, (4, 2))
+        pixels[1:3] += rng.uniform(-25, 25, (2, 2))
+        source.append(pixels)
+        target.append(arm)
+        frames += [f] * 4
+    source, target = np.concatenate(source), np.concatenate(target)
+    np.testing.assert_allclose(_similarity(source[::4], *truth), target[::4], atol=0.03)  # the truth
+    scale, rotation, shift = consensus_similarity(
+        source, target, np.ones(len(source)), np.array(frames), 0.06
+    )
+    assert scale == pytest.approx(0.018, rel=0.02)
+    assert np.arctan2(rotation[1, 0], rotation[0, 0]) == pytest.approx(-0.15, abs=0.02)
+    np.testing.assert_allclose(shift, truth[2], atol=0.01)
+    huber_scale, _, _ = robust_similarity(source, target)
+    assert abs(huber_scale - 0.018) > 0.1 * 0.018
 
 
 def test_weighted_median_by_hand() -> None:
