@@ -43,8 +43,10 @@ MODULAR = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_[0-9]*.json"
 STUDENT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_[0-9]*.json"
 MODULAR_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_modular_seed100_*.json"
 STUDENT_HELD_OUT = f"{R}/transfer/eval_transfer_broad_s[0-9]_student_seed100_*.json"
-HEATMAPS_HELD_OUT = f"{R}/transfer2/eval_heatmaps160_s[0-9]_modular-readings_seed100_*.json"
-MAPS_HELD_OUT = f"{R}/transfer2/eval_heatmaps160_s[0-9]_modular-readings-maps_seed100_*.json"
+# The heatmaps runs as the code scores them now (``heatmaps160cons``: the consensus camera fit);
+# the ``heatmaps160`` files before it are kept for BENCHMARKS.md's paired comparisons.
+HEATMAPS_HELD_OUT = f"{R}/transfer2/eval_heatmaps160cons_s[0-9]_modular-readings_seed100_*.json"
+MAPS_HELD_OUT = f"{R}/transfer2/eval_heatmaps160cons_s[0-9]_modular-readings-maps_seed100_*.json"
 
 
 def scored(recipe: str, eval_seed: int) -> str:
