@@ -34,20 +34,18 @@ def main() -> None:
     from scipy.ndimage import maximum_filter
 
     import reach  # noqa: F401  (GL backend, env registration)
-    from reach.agents.perception import consensus_similarity
     from reach.io import atomic_write_json
     from reach.runs.config import env_kwargs_from
     from reach.runs.policy import policy_for
     from reach.runs.rollout import rollout
     from reach.runs.rundir import RunDir
+    from reach.sim import make_env
 
     torch.set_num_threads(1)
     estimates = json.loads(args.estimates.read_text())
     if estimates.get("fusion") != "maps":
         raise SystemExit(f"{args.estimates}: not a --fusion maps file")
     config = RunDir(args.run).read_config()
-    from reach.sim import make_env
-
     env = make_env(config["task"], **env_kwargs_from(config, estimates["domain"]))
     act = policy_for(str(args.run), str(RunDir(args.run).latest), config, env, "modular-readings-maps")
     reg, size = act.registration, act.net.image_size
@@ -65,9 +63,7 @@ def main() -> None:
         peaks = evidence == maximum_filter(evidence, size=7)
         order = np.argsort(-evidence[peaks])
         modes, values = np.argwhere(peaks)[order], evidence[peaks][order]
-        frames = np.repeat(np.arange(len(reg.arm_image)), len(reg.arm_table[0]))
-        fit = (np.concatenate(reg.arm_image), np.concatenate(reg.arm_table), np.concatenate(reg.arm_weights))
-        scale, rotation, shift = consensus_similarity(*fit, frames, reg.consensus)
+        scale, rotation, shift = reg.camera  # the fit the episode's last step was carried through
         plane = (last["target"] - shift) @ rotation / scale / reg.depth_ratio  # the image plane
         pixel = np.array([plane[0] + size / 2, size / 2 - plane[1]])
         cell = np.clip(np.round(pixel / (size / cells) - 0.5).astype(int)[::-1], 0, cells - 1)  # row, col

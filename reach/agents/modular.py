@@ -76,6 +76,8 @@ class CameraRegistration:
         self.targets: list[np.ndarray] = []  # the target keypoint, image plane at table depth
         self.target_weights: list[float] = []
         self.evidence: torch.Tensor | None = None  # the summed target log-probability map
+        # the camera fit of the last frame added: scale, rotation, shift (image plane to table)
+        self.camera: tuple[float, np.ndarray, np.ndarray] | None = None
 
     def add(
         self,
@@ -105,6 +107,7 @@ class CameraRegistration:
         else:
             frames = np.repeat(np.arange(len(self.arm_image)), n1)
             scale, rotation, shift = consensus_similarity(*fit, frames, self.consensus)
+        self.camera = (scale, rotation, shift)
         if self.fusion == "maps":
             if target_map is None:
                 raise ValueError("fusion 'maps' needs each frame's target map")

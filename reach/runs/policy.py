@@ -126,7 +126,7 @@ def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
         ratio,
         readings=readings,
         fusion=fusion,
-        consensus=arm_radius(config["task"]),
+        consensus=arm_radius(config["task"]) if readings else None,
     )
 
 
