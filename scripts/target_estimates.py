@@ -48,10 +48,6 @@ def main() -> None:
         "--least-squares", action="store_true",
         help="register the camera by reweighted least squares alone, without the consensus search",
     )  # fmt: skip
-    parser.add_argument(
-        "--no-hold", action="store_true",
-        help="plan afresh at every step instead of holding the plan (reach.agents.teachers.HeldPlan)",
-    )  # fmt: skip
     parser.add_argument("--json-out", type=Path)
     args = parser.parse_args()
 
@@ -75,8 +71,6 @@ def main() -> None:
     act = policy_for(str(args.run), str(RunDir(args.run).latest), config, env, "modular-readings")
     consensus = None if args.least_squares else arm_radius(config["task"])
     act.registration = CameraRegistration(act.net.image_size, act.depth_ratio, args.fusion, consensus)
-    if args.no_hold:
-        act.controller = act.controller.teacher.act
     radius = get_task(config["task"]).config.success_radius
     records = []
     for seed in episode_seeds(args.seed, args.episodes):
@@ -116,7 +110,6 @@ def main() -> None:
                 "seed": args.seed,
                 "fusion": args.fusion,
                 "consensus": not args.least_squares,
-                "held_plan": not args.no_hold,
                 "kinds": dict(kinds),
                 "episodes": records,
             },

@@ -20,37 +20,25 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the episode seeds")
     args = parser.parse_args()
 
-    from reach.agents.teachers import HeldPlan, make_teacher
+    from reach.agents.teachers import make_teacher
     from reach.eval.harness import episode_seeds
     from reach.eval.stats import wilson_interval
     from reach.runs.rollout import rollout, success_summary
     from reach.sim import get_task, make_env
 
-    def held(teacher):
-        plan = HeldPlan(teacher)
-
-        def act(obs, info):
-            if info.get("step", 0) == 0:
-                plan.reset()
-            return plan(obs[None])[0]
-
-        return act
-
     out = {}
     for mode in ("discrete", "continuous"):
         teacher = make_teacher(get_task(args.task).config, mode)
-        # as the teacher labels frames (a fresh plan each step) and as a modular policy's
-        # controller runs it (the plan held through the episode)
-        fresh = lambda obs, info, t=teacher: t.act(obs[None])[0]  # noqa: E731
-        for name, act in ((mode, fresh), (f"{mode}-held", held(teacher))):
-            env = make_env(args.task, obs_mode="state", action_mode=mode)
-            try:
-                episodes = rollout(env, act, episode_seeds(args.seed, args.episodes))
-            finally:
-                env.close()
-            summary = success_summary(episodes)
-            k = round(summary["success_rate"] * len(episodes))
-            out[name] = {**summary, "ci95": list(wilson_interval(k, len(episodes)))}
+        env = make_env(args.task, obs_mode="state", action_mode=mode)
+        try:
+            episodes = rollout(
+                env, lambda obs, info, t=teacher: t.act(obs[None])[0], episode_seeds(args.seed, args.episodes)
+            )
+        finally:
+            env.close()
+        summary = success_summary(episodes)
+        k = round(summary["success_rate"] * len(episodes))
+        out[mode] = {**summary, "ci95": list(wilson_interval(k, len(episodes)))}
     print(json.dumps({"task": args.task, "episodes": args.episodes, "seed": args.seed, **out}, indent=1))
 
 

@@ -128,9 +128,7 @@ the task names it, and the episode's step (0 after a reset). Nothing else of the
 
 class ModularPolicy:
     """``act(obs, info)``: find the keypoints in the image, lift them to a state, ask the
-    controller (reset at each episode's first step when it has a ``reset``, as a
-    :class:`reach.agents.teachers.HeldPlan` does). ``last_keypoints`` and ``last_estimate``
-    keep the last frame's.
+    controller. ``last_keypoints`` and ``last_estimate`` keep the last frame's.
 
     ``net`` is a :class:`PerceptionNet` (keypoints without confidences) or a
     :class:`reach.agents.heatmaps.HeatmapNet` (told the target's colour, with a confidence
@@ -189,8 +187,5 @@ class ModularPolicy:
         return state_vector(angles, arm[-1], target).astype(np.float64)
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> Any:
-        reset = getattr(self.controller, "reset", None)
-        if reset is not None and int(info.get("step", 0)) == 0:
-            reset()  # a controller that holds a plan (reach.agents.teachers.HeldPlan)
         self.last_estimate = self.estimate(obs, {k: info[k] for k in READINGS if k in info})
         return self.controller(self.last_estimate[None].astype(np.float32))[0]

@@ -35,14 +35,6 @@ from reach.sim.task import ArmTaskConfig, clip_angles
 
 IK_ORIENTATIONS = 180
 """Orientations of the last link tried by the inverse kinematics of a 3-joint arm."""
-HOLD_RADIUS = 0.5
-"""Radians, the largest joint difference: how far the pose reaching a moved target may lie
-from the pose a :class:`HeldPlan` holds and still count as the same plan. A perception
-estimate of a target that does not move drifts by a few centimetres from frame to frame; on
-links of 0.2-0.4 m that moves the pose on one inverse-kinematics branch by about a tenth of
-a radian, while another branch (elbow flipped, or the base joint swung to the far side of
-its range) lies radians away. Within the radius the plan keeps its branch; beyond it the
-target has moved elsewhere and the plan starts afresh from the arm's pose."""
 
 
 def split_state(state: np.ndarray, n_joints: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -125,27 +117,12 @@ def nearest_pose(
     return poses[int(np.argmin(np.linalg.norm(poses - angles[None], ord=order, axis=1)))]
 
 
-def planned_pose(
-    angles: np.ndarray,
-    target: np.ndarray,
-    task: ArmTaskConfig,
-    order: float,
-    held: np.ndarray | None = None,
-) -> np.ndarray:
+def planned_pose(angles: np.ndarray, target: np.ndarray, task: ArmTaskConfig, order: float) -> np.ndarray:
     """The pose a teacher heads for: :func:`nearest_pose` when a pose reaches ``target``,
     otherwise the arm stretched out along the target's bearing (the base joint clipped to
     its limits), whose fingertip lies nearest a target beyond its reach. A true target is
     always reachable (:func:`reach.sim.task.sample_episode`); an estimate of one may lie a
-    few centimetres beyond reach, where a greedy step stalls in a local minimum.
-
-    With ``held`` (the pose planned at the previous step), the pose reaching ``target``
-    nearest ``held`` is kept when it lies within :data:`HOLD_RADIUS` of it: an estimate that
-    drifts near the edge of a joint limit opens and closes a second, far pose, and a plan
-    chosen afresh each step would turn the arm back and forth between the two."""
-    if held is not None:
-        kept = nearest_pose(held, target, task, order)
-        if kept is not None and np.max(np.abs(kept - held)) <= HOLD_RADIUS:
-            return kept
+    few centimetres beyond reach, where a greedy step stalls in a local minimum."""
     goal = nearest_pose(angles, target, task, order)
     if goal is not None:
         return goal
@@ -178,21 +155,12 @@ class PlannedReachTeacher:
         tips = fingertips(stepped, cfg.link_lengths)
         return np.linalg.norm(fingertip[None] + (tips[1:] - tips[0]) - target[None], axis=1)
 
-    def plan(self, state: np.ndarray, held: np.ndarray | None = None) -> np.ndarray:
-        """The pose to head for from one state vector (:func:`planned_pose`, L1 distance)."""
-        angles, _, target = split_state(state, self.task.n_joints)
-        return planned_pose(angles, target, self.task, order=1, held=held)
-
     def act_one(self, state: np.ndarray) -> int:
         """The action for one state vector."""
-        return self.act_toward(state, self.plan(state))
-
-    def act_toward(self, state: np.ndarray, goal: np.ndarray) -> int:
-        """The action for one state vector heading for the pose ``goal``."""
         cfg = self.task
-        angles = split_state(state, cfg.n_joints)[0]
+        angles, _, target = split_state(state, cfg.n_joints)
         distances = self.predicted_distances(state)
-        gap = goal - angles
+        gap = planned_pose(angles, target, cfg, order=1) - angles
         toward = [3 * j + (2 if gap[j] > 0 else 0) for j in range(cfg.n_joints)]
         toward = [a for a in toward if abs(gap[a // 3]) > cfg.joint_step / 2]
         if toward:
@@ -210,20 +178,12 @@ class PlannedReachContinuousTeacher:
 
     task: ArmTaskConfig
 
-    def plan(self, state: np.ndarray, held: np.ndarray | None = None) -> np.ndarray:
-        """The pose to head for from one state vector (:func:`planned_pose`, largest joint
-        difference)."""
-        angles, _, target = split_state(state, self.task.n_joints)
-        return planned_pose(angles, target, self.task, order=np.inf, held=held)
-
     def act_one(self, state: np.ndarray) -> np.ndarray:
         """The action for one state vector."""
-        return self.act_toward(state, self.plan(state))
-
-    def act_toward(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """The action for one state vector heading for the pose ``goal``."""
-        angles = split_state(state, self.task.n_joints)[0]
-        return np.clip((goal - angles) / self.task.max_joint_change, -1.0, 1.0).astype(np.float32)
+        cfg = self.task
+        angles, _, target = split_state(state, cfg.n_joints)
+        goal = planned_pose(angles, target, cfg, order=np.inf)
+        return np.clip((goal - angles) / cfg.max_joint_change, -1.0, 1.0).astype(np.float32)
 
     def act(self, states: np.ndarray) -> np.ndarray:
         """Actions ``(B, n)`` for a batch of state vectors ``(B, 2n + 4)``."""
@@ -231,29 +191,6 @@ class PlannedReachContinuousTeacher:
 
 
 Teacher = PlannedReachTeacher | PlannedReachContinuousTeacher
-
-
-class HeldPlan:
-    """A teacher that keeps its plan from step to step of one episode (``held`` in
-    :func:`planned_pose`), for a controller acting on estimates of a target that does not
-    move. Called like a teacher's ``act`` on one state ``(1, 2n + 4)``; :meth:`reset` at the
-    start of each episode. On the true state the held pose reaches the target at every
-    step, so the plan chosen at the first step is followed to the end."""
-
-    def __init__(self, teacher: Teacher) -> None:
-        self.teacher = teacher
-        self.held: np.ndarray | None = None
-
-    def reset(self) -> None:
-        """Forget the plan (a new episode)."""
-        self.held = None
-
-    def __call__(self, states: np.ndarray) -> np.ndarray:
-        states = np.atleast_2d(states)
-        if len(states) != 1:
-            raise ValueError(f"HeldPlan acts on one episode's state at a time, got {len(states)}")
-        self.held = self.teacher.plan(states[0], self.held)
-        return np.asarray([self.teacher.act_toward(states[0], self.held)])
 
 
 def make_teacher(task: ArmTaskConfig, action_mode: str) -> Teacher:

@@ -108,19 +108,14 @@ def transfer_policy(net: Any, config: dict[str, Any], policy: str) -> Act:
     from reach.agents.modular import ModularPolicy
     from reach.agents.perception import arm_radius, target_depth_ratio
     from reach.agents.student import StudentPolicy
-    from reach.agents.teachers import HeldPlan, make_teacher
     from reach.runs.config import action_mode_of
     from reach.runs.teachers import load_teacher
     from reach.sim import get_task
 
     if policy == "student":
         return StudentPolicy(net, config["transfer"]["actions"] == "discrete")
+    teacher = load_teacher(config["transfer"]["teacher"], config["task"], action_mode_of(config))
     task = get_task(config["task"]).config
-    if config["transfer"]["teacher"] == "oracle":
-        # the planner keeps its plan while the target estimate drifts (HeldPlan)
-        teacher = HeldPlan(make_teacher(task, action_mode_of(config)))
-    else:
-        teacher = load_teacher(config["transfer"]["teacher"], config["task"], action_mode_of(config))
     ratio = target_depth_ratio(config["task"])
     readings = policy.startswith("modular-readings")
     fusion = "maps" if policy == "modular-readings-maps" else "median"

@@ -195,17 +195,7 @@ def test_the_policy_reads_only_the_readings_and_the_target_colour() -> None:
                 np.array([[32.0, 32.0], [40, 32], [48, 32], [56, 32], [40, 40]]), (1, 1, 1)
             ), np.ones((1, 5))
 
-    class Controller:  # holds a plan: reset at each episode's first step
-        resets = 0
-
-        def reset(self):
-            self.resets += 1
-
-        def __call__(self, states):
-            return np.zeros((1, 1))
-
-    controller = Controller()
-    policy = ModularPolicy(Net(), controller, (0.36, 0.37, 0.23), 1.0, readings=True)
+    policy = ModularPolicy(Net(), lambda s: np.zeros((1, 1)), (0.36, 0.37, 0.23), 1.0, readings=True)
     room = {"table": "wood", "target": np.array([0.1, 0.2]), "fingertip": np.zeros(2), "distance": 0.3}
     info = {"joint_angles": np.zeros(3), "target_color": np.array([0.9, 0.1, 0.1]), "step": 0, **room}
     policy(np.zeros((64, 64, 3), np.uint8), info)
@@ -217,9 +207,6 @@ def test_the_policy_reads_only_the_readings_and_the_target_colour() -> None:
     policy(np.zeros((64, 64, 3), np.uint8), {k: info[k] for k in READINGS})
     np.testing.assert_allclose(policy.last_estimate, first)
     assert not np.allclose(first[-2:], room["target"])
-    assert controller.resets == 2  # both calls were at step 0
-    policy(np.zeros((64, 64, 3), np.uint8), {**{k: info[k] for k in READINGS}, "step": 1})
-    assert controller.resets == 2
 
 
 def test_a_heatmaps_student_acts_from_the_image_and_the_named_colour_alone() -> None:

@@ -6,14 +6,11 @@ import numpy as np
 import pytest
 
 from reach.agents.teachers import (
-    HOLD_RADIUS,
-    HeldPlan,
     PlannedReachContinuousTeacher,
     PlannedReachTeacher,
     fingertips,
     inverse_kinematics,
     make_teacher,
-    planned_pose,
     split_state,
     state_vector,
 )
@@ -95,80 +92,12 @@ def test_the_continuous_teacher_moves_every_joint_at_most_one_full_action() -> N
     assert np.max(np.abs(action)) == pytest.approx(1.0)  # the largest gap is more than one step
 
 
-# A target with one pose inside the joint limits, and an estimate of it 3 cm off that also
-# admits a pose with the base joint at its limit, radians away (found on a training stream).
-ONE_POSE_TARGET = planar_chain(np.array([1.76, 1.24, 0.45]), ARM.link_lengths)[-1]
-TWO_POSE_ESTIMATE = np.array([-0.6464, 0.3068])
-
-
-def test_a_held_plan_keeps_its_branch_when_the_estimate_opens_a_far_pose() -> None:
-    angles = np.array([0.28, -1.39, 0.29])
-    first = planned_pose(angles, ONE_POSE_TARGET, ARM, order=1)
-    fresh = planned_pose(angles, TWO_POSE_ESTIMATE, ARM, order=1)
-    assert np.max(np.abs(fresh - first)) > 2.0  # planned afresh, the plan swings across the range
-    held = planned_pose(angles, TWO_POSE_ESTIMATE, ARM, order=1, held=first)
-    assert np.max(np.abs(held - first)) <= HOLD_RADIUS
-    np.testing.assert_allclose(fingertips(held[None], ARM.link_lengths)[0], TWO_POSE_ESTIMATE, atol=1e-9)
-    # a target moved far off is planned afresh from the arm's pose
-    far = np.array([0.5, -0.4])
-    np.testing.assert_allclose(
-        planned_pose(angles, far, ARM, order=1, held=first), planned_pose(angles, far, ARM, order=1)
-    )
-
-
-@pytest.mark.parametrize("start", [(-2.2, 0.1, -0.2), (-1.9, -1.4, -1.0), (-1.1, -2.4, 0.7)])
-def test_a_held_plan_reaches_a_target_whose_estimate_flips_between_two_plans(
-    start: tuple[float, ...],
-) -> None:
-    """The estimate alternates every 15 steps between the target and 3 cm off it: planned
-    afresh, the arm turns back each time and never arrives; holding its plan, it does."""
-
-    def steps_to_reach(act) -> int | None:
-        angles = np.array(start)
-        for step in range(ARM.max_steps):
-            estimate = ONE_POSE_TARGET if (step // 15) % 2 == 0 else TWO_POSE_ESTIMATE
-            tip = planar_chain(angles, ARM.link_lengths)[-1]
-            action = int(act(state_vector(angles, tip, estimate)[None])[0])
-            angles = apply_discrete(angles, action, ARM.joint_step, ARM.joint_limits)
-            reached = planar_chain(angles, ARM.link_lengths)[-1] - ONE_POSE_TARGET
-            if np.linalg.norm(reached) < ARM.success_radius:
-                return step
-        return None
-
-    teacher = PlannedReachTeacher(ARM)
-    assert steps_to_reach(teacher.act) is None
-    assert steps_to_reach(HeldPlan(teacher)) is not None
-
-
-def test_a_held_plan_acts_on_one_state_and_forgets_at_reset() -> None:
-    plan = HeldPlan(PlannedReachContinuousTeacher(ARM))
-    angles = np.array([0.28, -1.39, 0.29])
-    state = state_vector(angles, planar_chain(angles, ARM.link_lengths)[-1], ONE_POSE_TARGET)
-    assert plan(state[None]).shape == (1, 3)
-    assert plan.held is not None
-    plan.reset()
-    assert plan.held is None
-    with pytest.raises(ValueError, match="one episode's state at a time"):
-        plan(np.stack([state, state]))
-
-
 @pytest.mark.parametrize("mode", ["discrete", "continuous"])
-@pytest.mark.parametrize("held", [False, True])
-def test_teachers_reach_nearly_every_target_on_state_observations(mode: str, held: bool) -> None:
-    """The ceiling of the pixel policies (BENCHMARKS.md records 1,000 episodes), planned
-    afresh each step (as the teacher labels frames) and held (as a modular policy runs it)."""
+def test_teachers_reach_nearly_every_target_on_state_observations(mode: str) -> None:
+    """The ceiling of the pixel policies (BENCHMARKS.md records 1,000 episodes)."""
     teacher = make_teacher(ARM, mode)
-    plan = HeldPlan(teacher)
-
-    def act(obs, info):
-        if not held:
-            return teacher.act(obs[None])[0]
-        if info["step"] == 0:
-            plan.reset()
-        return plan(obs[None])[0]
-
     env = make_env("reach-3dof", obs_mode="state", action_mode=mode)
-    episodes = rollout(env, act, episode_seeds(0, 60))
+    episodes = rollout(env, lambda obs, info: teacher.act(obs[None])[0], episode_seeds(0, 60))
     env.close()
     assert np.mean([e.info["success"] for e in episodes]) >= 0.98
 
