@@ -288,3 +288,104 @@ def test_the_heatmaps_width_is_a_setting_and_older_runs_build_the_default() -> N
     assert build_network(older).head.in_channels == 16
     with pytest.raises(ValueError, match=r"^transfer\.heatmap_channels: three positive widths"):
         TransferConfig(network="heatmaps", dagger_rounds=0, heatmap_channels=(24, 0, 96)).validate()
+
+
+def test_the_history_averages_evenly_spaced_frames_up_to_the_current_one() -> None:
+    from reach.agents.heatmaps import history_steps
+
+    assert history_steps(0, 8).tolist() == [0]
+    assert history_steps(2, 8).tolist() == [0, 1, 2]
+    assert history_steps(5, 1).tolist() == [5], "one frame: the current one"
+    steps = history_steps(20, 8)
+    assert len(steps) == 8 and steps[0] == 0 and steps[-1] == 20 and np.all(np.diff(steps) > 0)
+
+
+def test_training_means_and_the_policys_running_mean_are_the_same_images() -> None:
+    from reach.agents.heatmaps import History, episode_starts, with_history
+
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 256, (7, 8, 8, 3)).astype(np.uint8)
+    episode = np.array([4, 4, 4, 4, 9, 9, 9])
+    starts = episode_starts(episode)
+    assert starts.tolist() == [0, 0, 0, 0, 4, 4, 4]
+    stacked = with_history(images, starts, np.arange(7), 3)
+    assert stacked.shape == (7, 8, 8, 6)
+    np.testing.assert_array_equal(stacked[..., :3], images)
+    np.testing.assert_array_equal(stacked[4, ..., 3:], images[4], "an episode's first frame is its own mean")
+    by_hand = np.rint(images[[0, 2, 3]].astype(np.float64).mean(axis=0)).astype(np.uint8)  # 3 of steps 0..3
+    np.testing.assert_array_equal(stacked[3, ..., 3:], by_hand)
+    history = History(3)
+    for i in range(4):
+        np.testing.assert_array_equal(history.add(images[i])[0], stacked[i])
+    history.reset()
+    np.testing.assert_array_equal(history.add(images[4])[0], stacked[4])
+    np.testing.assert_array_equal(with_history(images, starts, np.array([5, 1]), 3), stacked[[5, 1]])
+
+
+def test_a_history_network_takes_the_frame_and_its_mean_and_refuses_a_frame_alone() -> None:
+    from reach.agents.heatmaps import HeatmapConfig
+
+    torch.manual_seed(0)
+    net = HeatmapNet(64, 3, HeatmapConfig(history=8))
+    frame = torch.randint(0, 255, (1, 64, 64, 3), dtype=torch.uint8)
+    mean = torch.randint(0, 255, (1, 64, 64, 3), dtype=torch.uint8)
+    colour = torch.tensor([[0.9, 0.1, 0.1]])
+    assert net(torch.cat([frame, mean], dim=-1), colour).shape == (1, 5, 32, 32)
+    assert not torch.allclose(
+        net(torch.cat([frame, mean], -1), colour), net(torch.cat([frame, frame], -1), colour)
+    )
+    with pytest.raises(ValueError, match="takes 6-channel images"):
+        net(frame, colour)
+    with pytest.raises(ValueError, match=r"heatmaps\.history: frames averaged"):
+        HeatmapConfig(history=-1).validate()
+
+
+def test_the_policy_starts_a_new_history_at_each_episodes_first_step() -> None:
+    from reach.agents.heatmaps import HeatmapConfig
+
+    torch.manual_seed(0)
+    net = HeatmapNet(64, 3, HeatmapConfig(history=8))
+    for fusion in ("median", "maps"):
+        policy = ModularPolicy(net, lambda s: np.zeros((1, 1)), (0.36, 0.37, 0.23), 1.0, True, fusion)
+        info = {"joint_angles": np.zeros(3), "target_color": np.array([0.9, 0.1, 0.1])}
+        for step in (0, 1, 2, 0, 1):
+            policy(np.full((64, 64, 3), step, np.uint8), {**info, "step": step})
+        assert len(policy.history.frames) == 2
+        np.testing.assert_array_equal(policy.history.frames[0], np.zeros((64, 64, 3), np.uint8))
+
+
+def test_a_history_is_refused_where_it_cannot_serve_naming_the_field() -> None:
+    from reach.agents.transfer import TransferConfig
+
+    heatmaps = {"network": "heatmaps", "dagger_rounds": 0, "jitter": 0.0}
+    TransferConfig(**heatmaps, heatmap_history=8).validate()
+    with pytest.raises(ValueError, match=r"^transfer\.heatmap_history: .*--transfer\.jitter 0"):
+        TransferConfig(**{**heatmaps, "jitter": 0.2}, heatmap_history=8).validate()
+    with pytest.raises(ValueError, match=r"^transfer\.heatmap_history: .*no --transfer\.student"):
+        TransferConfig(**heatmaps, heatmap_history=8, student=True).validate()
+    with pytest.raises(ValueError, match=r"^transfer\.heatmap_history: frames averaged"):
+        TransferConfig(**heatmaps, heatmap_history=-2).validate()
+
+
+def test_a_fit_gives_a_history_network_each_frame_with_its_mean() -> None:
+    from reach.agents.heatmaps import HeatmapConfig
+    from reach.training.fit import FitConfig, fit
+    from reach.training.supervised import Frames
+
+    rng = np.random.default_rng(0)
+    n = 12
+    frames = Frames(
+        images=rng.integers(0, 256, (n, 64, 64, 3)).astype(np.uint8),
+        states=np.zeros((n, 10), np.float32),
+        actions=np.zeros(n, np.int64),
+        episode=np.repeat(np.arange(3), 4),
+        pixels=rng.uniform(8, 56, (n, 5, 2)).astype(np.float32),
+        colors=rng.uniform(0, 1, (n, 3)).astype(np.float32),
+    )
+    torch.manual_seed(0)
+    net = HeatmapNet(64, 3, HeatmapConfig(history=4))
+    before = net.down[0][0].weight.detach().clone()
+    losses = fit(net, frames, FitConfig(updates=3, batch_size=4, jitter=0.0, shift_pad=2), seed=0)
+    assert losses["heatmap"] > 0 and not torch.equal(before, net.down[0][0].weight)
+    with pytest.raises(ValueError, match="jitter must be 0"):
+        fit(net, frames, FitConfig(updates=1, batch_size=4, jitter=0.2), seed=0)
