@@ -2,8 +2,7 @@
 episodes in each domain (a fifth of its actions random, as in training), and the run's
 network places the keypoints of every frame. Target and fingertip error in pixels of a
 64-pixel image: median, mean and the share within 2 px; a group (``unseen``,
-``validation``) also as the mean over its rooms. A network with a history sees each frame
-with the mean of its episode's frames kept so far (four an episode here).
+``validation``) also as the mean over its rooms.
 
     python scripts/perception_error.py runs/heatmaps-s0 --domains validation \\
         --json-out docs/results/perception/error_validation.json
@@ -58,7 +57,6 @@ def main() -> None:
     import numpy as np
     import torch
 
-    from reach.agents.heatmaps import episode_starts, with_history
     from reach.agents.student import build_network
     from reach.agents.transfer import network_arguments
     from reach.io import atomic_write_text
@@ -85,11 +83,7 @@ def main() -> None:
         kwargs = env_kwargs_from(config, name)
         seeds = episode_seeds_for(ERROR_SEED, args.episodes, 1000 + i)
         frames = collect_frames(config["task"], kwargs, seeds, 4, 0.2, ERROR_SEED, args.workers)
-        images = frames.images
-        if net.cfg.history:  # each frame with the mean of its episode's frames kept so far
-            everyone = np.arange(len(images))
-            images = with_history(images, episode_starts(frames.episode), everyone, net.cfg.history)
-        found, _ = net.locate(images, frames.colors)
+        found, _ = net.locate(frames.images, frames.colors)
         scale = 64 / config["image_size"]
         out[name] = {
             what: summary(np.linalg.norm(found[:, k] - frames.pixels[:, k], axis=1) * scale)

@@ -14,11 +14,6 @@ Why this shape:
 - the confidence is the probability mass the map puts around that peak;
 - the target's nominal colour (what the task names, ``info["target_color"]``) enters as
   three constant input planes, so the network is told which disc to find;
-- with ``history``, the mean of the episode's frames so far (up to ``history`` of them,
-  evenly spaced, the current one last) enters beside the frame as three more planes: the
-  camera and the target stay put over an episode while the noise is drawn afresh each
-  frame, so a faint target stands out of the mean by up to the square root of its frames,
-  and the network learns from the frame where the arm is now (the mean holds its ghosts);
 - with ``actions``, an action head (the distilled pixel student) reads the decoded keypoints,
   their confidences, the bottleneck's mean features and the target's colour: what the
   network knows of the arm and the target, with the gradient of the imitation loss reaching
@@ -54,67 +49,10 @@ class HeatmapConfig:
     """Widths of the encoder's last three stages (the decoder mirrors them); the stages
     before them, which only larger inputs have, take the first width."""
 
-    history: int = 0
-    """With more than 0, the mean of up to this many of the episode's frames so far is a
-    second input image (:func:`with_history`); 0: the frame alone."""
-
-    def validate(self, field: str = "heatmaps.channels", history_field: str = "heatmaps.history") -> None:
+    def validate(self, field: str = "heatmaps.channels") -> None:
         """Refuse shapes that cannot be built, naming the field (as the caller's option calls it)."""
         if len(self.channels) != 3 or min(self.channels) < 1:
             raise ValueError(f"{field}: three positive widths, got {self.channels}")
-        if self.history < 0:
-            raise ValueError(f"{history_field}: frames averaged, at least 0, got {self.history}")
-
-    @property
-    def image_channels(self) -> int:
-        """Channels of the network's uint8 input: the frame's 3, and the mean's 3 with a history."""
-        return 6 if self.history else 3
-
-
-def history_steps(step: int, history: int) -> np.ndarray:
-    """Which of an episode's frames ``0..step`` the mean at ``step`` averages: up to
-    ``history`` of them, evenly spaced, the current one always and the first from two on."""
-    return np.unique(np.round(np.linspace(step, 0, min(history, step + 1))).astype(int))
-
-
-def episode_starts(episode: np.ndarray) -> np.ndarray:
-    """For each frame of frames in episode order (``episode`` its episode's index), the index
-    of its episode's first frame."""
-    first = np.r_[True, episode[1:] != episode[:-1]]
-    return np.maximum.accumulate(np.where(first, np.arange(len(episode)), 0))
-
-
-def with_history(images: np.ndarray, starts: np.ndarray, which: np.ndarray, history: int) -> np.ndarray:
-    """uint8 frames ``images[which]`` ``(B, S, S, 3)`` with each one's history mean beside it
-    ``(B, S, S, 6)``: the rounded mean of up to ``history`` of its episode's frames up to and
-    including it (:func:`history_steps` over the frames kept of the episode, which are its
-    steps in order or a sorted sample of them; ``starts`` from :func:`episode_starts`)."""
-    out = np.empty((len(which), *images.shape[1:3], 6), dtype=np.uint8)
-    for row, i in enumerate(np.asarray(which)):
-        start = int(starts[i])
-        chosen = images[start + history_steps(int(i) - start, history)]
-        out[row, ..., :3] = images[i]
-        out[row, ..., 3:] = np.rint(chosen.mean(axis=0, dtype=np.float32)).astype(np.uint8)
-    return out
-
-
-class History:
-    """The running input of a history network over one episode: :meth:`add` keeps the frame
-    and returns it with its history mean ``(1, S, S, 6)``, as :func:`with_history` makes
-    them for training; :meth:`reset` at each episode's first step."""
-
-    def __init__(self, history: int) -> None:
-        self.history = history
-        self.frames: list[np.ndarray] = []
-
-    def reset(self) -> None:
-        self.frames = []
-
-    def add(self, frame: np.ndarray) -> np.ndarray:
-        self.frames.append(np.asarray(frame, dtype=np.uint8))
-        chosen = np.stack([self.frames[i] for i in history_steps(len(self.frames) - 1, self.history)])
-        mean = np.rint(chosen.mean(axis=0, dtype=np.float32)).astype(np.uint8)
-        return np.concatenate([self.frames[-1], mean], axis=-1)[None]
 
 
 def levels_for(image_size: int) -> int:
@@ -141,8 +79,7 @@ STUDENT_HIDDEN = 256
 
 
 class HeatmapNet(nn.Module):
-    """uint8 images ``(B, S, S, C)`` (``C`` = ``cfg.image_channels``: with a history, the
-    frame and its history mean) and target colours ``(B, 3)`` in [0, 1] to keypoint
+    """uint8 images ``(B, S, S, 3)`` and target colours ``(B, 3)`` in [0, 1] to keypoint
     logits ``(B, K, M, M)`` (``M`` = :attr:`map_size`), ``K = n_joints + 2``; with
     ``actions > 0`` also action outputs (:meth:`act_outputs`: logits over discrete actions,
     or pre-tanh continuous actions)."""
@@ -158,9 +95,8 @@ class HeatmapNet(nn.Module):
         self.image_size, self.n_joints, self.cfg = image_size, n_joints, cfg
         self.keypoints = n_joints + 2
         widths = (cfg.channels[0],) * (levels - 3) + tuple(cfg.channels)
-        inputs = (cfg.image_channels + 3, *widths[:-1])  # the image's and the colour's planes first
         self.down = nn.ModuleList(
-            _block(c_in, c_out, stride=2) for c_in, c_out in zip(inputs, widths, strict=True)
+            _block(c_in, c_out, stride=2) for c_in, c_out in zip((6, *widths[:-1]), widths, strict=True)
         )
         # The decoder climbs back to the first stage: maps at half the input's resolution.
         self.up = nn.ModuleList(
@@ -202,11 +138,6 @@ class HeatmapNet(nn.Module):
 
     def _maps(self, images: torch.Tensor, colors: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Keypoint logits and the bottleneck's features."""
-        if images.shape[-1] != self.cfg.image_channels:
-            raise ValueError(
-                f"this heatmaps network takes {self.cfg.image_channels}-channel images "
-                f"(history {self.cfg.history}), got {images.shape[-1]}"
-            )
         x = images.permute(0, 3, 1, 2).float().div(255.0).sub(0.5)
         b, _, h, w = x.shape
         planes = (colors.float() - 0.5)[:, :, None, None].expand(b, 3, h, w)
@@ -234,8 +165,8 @@ class HeatmapNet(nn.Module):
         self, images: np.ndarray, colors: np.ndarray, chunk: int = 128
     ) -> tuple[np.ndarray, np.ndarray]:
         """Pixel positions ``(N, K, 2)`` (x right, y down, of the input image) and confidences
-        ``(N, K)`` of the keypoints of uint8 images ``(N, S, S, C)`` with target colours
-        ``(N, 3)`` (with a history, :func:`with_history` makes the images)."""
+        ``(N, K)`` of the keypoints of uint8 images ``(N, S, S, 3)`` with target colours
+        ``(N, 3)``."""
         was = self.training
         self.eval()
         pixels, confidence = [], []

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from reach.agents.heatmaps import History, decode
+from reach.agents.heatmaps import decode
 from reach.agents.perception import (
     PerceptionNet,
     consensus_similarity,
@@ -134,9 +134,7 @@ class ModularPolicy:
     :class:`reach.agents.heatmaps.HeatmapNet` (told the target's colour, with a confidence
     per keypoint). With ``readings`` the camera is registered to the arm over the episode's
     frames (:class:`CameraRegistration`, taking the target by ``fusion``, ``maps`` needing a
-    heatmaps network, and fitting the camera by consensus within ``consensus`` metres). A
-    heatmaps network with a history is given each frame with the mean of the episode's
-    frames so far (:class:`reach.agents.heatmaps.History`)."""
+    heatmaps network, and fitting the camera by consensus within ``consensus`` metres)."""
 
     def __init__(
         self,
@@ -156,8 +154,6 @@ class ModularPolicy:
         self.last_estimate: np.ndarray | None = None
         self.last_keypoints: np.ndarray | None = None
         self.last_target_map: torch.Tensor | None = None
-        history = getattr(getattr(net, "cfg", None), "history", 0)  # a HeatmapConfig's
-        self.history = History(history) if history else None
 
     @torch.no_grad()
     def keypoints(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -167,10 +163,6 @@ class ModularPolicy:
             pixels = self.net.named_pixels(image)[0]
             return pixels, np.ones(len(pixels))
         color = np.asarray(info["target_color"], dtype=np.float32)[None]
-        if self.history is not None:
-            if int(info.get("step", 0)) == 0:
-                self.history.reset()
-            image = self.history.add(image[0])
         if self.registration.fusion != "maps":
             pixels, confidence = self.net.locate(image, color)
             return pixels[0], confidence[0]

@@ -19,7 +19,7 @@ def build_network(kwargs: dict[str, Any]) -> Any:
     """The network of :func:`reach.agents.transfer.network_arguments`: a
     :class:`PerceptionNet`, or a :class:`reach.agents.heatmaps.HeatmapNet`."""
     if kwargs.get("network") == "heatmaps":
-        shape = HeatmapConfig(tuple(kwargs.get("channels", HeatmapConfig.channels)), kwargs.get("history", 0))
+        shape = HeatmapConfig(tuple(kwargs.get("channels", HeatmapConfig.channels)))
         return HeatmapNet(kwargs["image_size"], kwargs["n_joints"], shape, actions=kwargs.get("actions", 0))
     perception = {**kwargs["perception"], "channels": tuple(kwargs["perception"]["channels"])}
     return PerceptionNet(

@@ -86,8 +86,6 @@ class TransferConfig:
     """Perception network: units of the heads' hidden layers."""
     heatmap_channels: tuple[int, int, int] = HeatmapConfig.channels
     """Heatmaps network: widths of its encoder's last three stages (the decoder mirrors them)."""
-    heatmap_history: int = HeatmapConfig.history
-    """Heatmaps network: also see the mean of up to this many of the episode's frames so far (0: off)."""
 
     @property
     def perception(self) -> PerceptionConfig:
@@ -124,19 +122,7 @@ class TransferConfig:
         if not self.action_weight >= 0:
             raise ValueError(f"transfer.action_weight: must be >= 0, got {self.action_weight}")
         self.perception.validate()
-        HeatmapConfig(tuple(self.heatmap_channels), self.heatmap_history).validate(
-            "transfer.heatmap_channels", "transfer.heatmap_history"
-        )
-        if self.heatmap_history and (self.student or self.network != "heatmaps"):
-            raise ValueError(
-                "transfer.heatmap_history: a history serves the heatmaps network's modular policies; "
-                "it takes no --transfer.student"
-            )
-        if self.heatmap_history and self.jitter > 0:
-            raise ValueError(
-                "transfer.heatmap_history: a frame and its history mean are shifted together and "
-                "not colour-jittered; set --transfer.jitter 0"
-            )
+        HeatmapConfig(tuple(self.heatmap_channels)).validate("transfer.heatmap_channels")
         if self.teacher != "oracle" and not (Path(self.teacher) / "config.json").is_file():
             raise ValueError(
                 f"transfer.teacher: oracle or the directory of a state-observation run; "
@@ -154,7 +140,6 @@ def network_arguments(image_size: int, n_joints: int, cfg: TransferConfig) -> di
             "n_joints": n_joints,
             "conditioning": "target_color",
             "channels": list(cfg.heatmap_channels),
-            **({"history": cfg.heatmap_history} if cfg.heatmap_history else {}),
         }
         return {**heatmaps, "actions": actions, "discrete": cfg.discrete} if cfg.student else heatmaps
     return {

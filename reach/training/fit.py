@@ -121,10 +121,6 @@ def fit(
         generator.set_state(resume["generator"])
         optimizer.load_state_dict(resume["optimizer"])
         schedule.load_state_dict(resume["schedule"])
-    history = net.cfg.history if isinstance(net, HeatmapNet) else 0
-    if history and cfg.jitter > 0:
-        raise ValueError("fit: a history network's frames and means are shifted together; jitter must be 0")
-    starts = heatmaps.episode_starts(frames.episode) if history else None
     images = torch.from_numpy(frames.images)
     states = torch.from_numpy(frames.states)
     actions = torch.from_numpy(frames.actions)
@@ -135,12 +131,7 @@ def fit(
     net.train()
     for i in range(first, cfg.updates):
         idx = torch.randint(len(frames), (cfg.batch_size,), generator=generator)
-        chosen = (
-            torch.from_numpy(heatmaps.with_history(frames.images, starts, idx.numpy(), history))
-            if history
-            else images[idx]
-        )
-        batch, shift = augment(chosen, cfg, generator)
+        batch, shift = augment(images[idx], cfg, generator)
         moved = pixels[idx] + shift[:, None, :]
         losses = batch_losses(net, batch, states[idx], actions[idx], moved, discrete, colors[idx])
         loss = sum(weights[k] * v for k, v in losses.items())

@@ -92,16 +92,6 @@ def test_a_heatmaps_student_trains_by_dagger_and_evaluates_through_reach_eval(tm
     assert len(entry["per_episode"]) == 2 and entry["perception"]["target_px"] >= 0
 
 
-def test_a_heatmaps_run_with_a_history_trains_and_plays_its_policies(tmp_path: Path) -> None:
-    out = tmp_path / "history"
-    history = ["--transfer.heatmap-history", "4", "--transfer.jitter", "0"]
-    assert main(["train", "--out", str(out), *TINY, *history]) == 0
-    state = torch.load(out / "checkpoints" / "latest.pt", weights_only=True)["agent_state"]
-    assert state["net"]["down.0.0.weight"].shape[1] == 9, "the frame, its mean and the colour planes"
-    metrics = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
-    assert "eval/modular-readings-maps_success_rate" in set().union(*metrics)
-
-
 def test_a_perception_checkpoint_of_another_set_up_is_refused_in_one_line(
     heatmaps_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
