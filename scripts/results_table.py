@@ -62,8 +62,8 @@ def held_out(recipe: str) -> str:
 
 
 ROWS = (
-    Row("dqn-sim", f"{R}/dqn-sim/eval_dqn_kp_sim_aux10_tf8_ema_amd_s*.json", "sim"),
-    Row("dqn-sim", held_out("dqn-sim"), "sim"),
+    # dqn-sim at its present step size; the files under dqn-sim/ are of the recipe before it
+    Row("dqn-sim", f"{R}/dqn-sim/recipe-lr-1e-3/eval_dqn-sim_s[0-9]_seed100_*.json", "sim"),
     Row("dqn-sim-demos", held_out("dqn-sim-demos"), "sim"),
     Row("dqn-synthetic", f"{R}/dqn-synthetic/eval_dqn_kp_synthetic_tf8_ema_560k_amd_s*.json", "synthetic"),
     Row("dqn-synthetic", held_out("dqn-synthetic"), "synthetic"),

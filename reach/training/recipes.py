@@ -82,7 +82,13 @@ DQN_SIM = TrainConfig(
     time_limit=1200.0,
     eval_every=60_000,
     eval_episodes=50,
-    dqn=DQNConfig(encoder="keypoints", aux_weight=10.0, train_freq=8, ema_tau=2e-4),
+    dqn=DQNConfig(encoder="keypoints", aux_weight=10.0, train_freq=8, ema_tau=2e-4, learning_rate=1e-3),
+)
+DQN_SIM_DEMOS = dataclasses.replace(
+    DQN_SIM,
+    demo_fraction=0.25,
+    # the step size its recorded seeds were trained at (dqn-sim's before it doubled)
+    dqn=dataclasses.replace(DQN_SIM.dqn, learning_rate=5e-4),
 )
 DQN_SYNTHETIC = dataclasses.replace(
     DQN_SIM,
@@ -166,7 +172,7 @@ RECIPES: dict[str, Recipe] = {
             "dqn-sim-demos",
             "dqn-sim with the scripted planner acting in a quarter of the training episodes",
             "DQN from pixels: `sim` and `synthetic`, 90% in 20 minutes",
-            dataclasses.replace(DQN_SIM, demo_fraction=0.25),
+            DQN_SIM_DEMOS,
         ),
         Recipe(
             "dqn-synthetic",
