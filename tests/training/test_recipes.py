@@ -103,7 +103,11 @@ def test_a_recipes_derived_command_gives_its_config(name: str) -> None:
 
 def test_a_recipe_built_from_another_differs_in_what_it_replaces() -> None:
     demos, sim = RECIPES["dqn-sim-demos"].config(), RECIPES["dqn-sim"].config()
-    assert dataclasses.replace(demos, demo_fraction=sim.demo_fraction, recipe=sim.recipe) == sim
+    # dqn-sim-demos keeps the step size its recorded seeds were trained at
+    same_rate = dataclasses.replace(demos.dqn, learning_rate=sim.dqn.learning_rate)
+    assert (
+        dataclasses.replace(demos, demo_fraction=sim.demo_fraction, recipe=sim.recipe, dqn=same_rate) == sim
+    )
     assert "--demo-fraction 0.25" in RECIPES["dqn-sim-demos"].command
 
 
