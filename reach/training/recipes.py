@@ -87,7 +87,7 @@ DQN_SIM = TrainConfig(
 DQN_SIM_DEMOS = dataclasses.replace(
     DQN_SIM,
     demo_fraction=0.25,
-    # the step size its recorded seeds were trained at (dqn-sim's before it doubled)
+    # the step size its recorded seeds were trained at, so the recipe still names what ran
     dqn=dataclasses.replace(DQN_SIM.dqn, learning_rate=5e-4),
 )
 DQN_SYNTHETIC = dataclasses.replace(
